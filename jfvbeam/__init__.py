@@ -1,0 +1,43 @@
+"""jfvbeam: geometrically exact finite-volume beams and multibody dynamics in JAX.
+
+The three-node finite-volume beam of Ghiringhelli, Masarati & Mantegazza (AIAA J. 38(1),
+2000), the beam element of MBDyn.  Float64 throughout; SI units.
+"""
+
+from . import _config  # noqa: F401  (float64, compilation cache)
+from . import rotations
+from .analyses.buckling import BucklingResult, solve_buckling
+from .analyses.static import evaluate, solve_linear_static, solve_static
+from .errors import ModelError, SolverError, Status
+from .model import Model, ModelBuilder, Params, scale_loads, set_load
+from .newton import NewtonOptions
+from .results import SectionForces, StaticSolution
+from .sections import MassProperties, Section, stiffness_from_constants
+from .state import State, initial_state
+
+__all__ = [
+    "rotations",
+    "ModelBuilder",
+    "Model",
+    "Params",
+    "Section",
+    "MassProperties",
+    "stiffness_from_constants",
+    "solve_static",
+    "solve_linear_static",
+    "solve_buckling",
+    "BucklingResult",
+    "evaluate",
+    "State",
+    "initial_state",
+    "StaticSolution",
+    "SectionForces",
+    "NewtonOptions",
+    "ModelError",
+    "SolverError",
+    "Status",
+    "set_load",
+    "scale_loads",
+]
+
+__version__ = "0.1.0"

@@ -1,0 +1,1 @@
+"""Analyses: nonlinear and linear static, linear buckling."""

@@ -1,0 +1,225 @@
+"""Static analyses: nonlinear (Newton, adaptive load increments, updated Lagrangian) and linear.
+
+Nonlinear: the loads are ramped linearly from those already applied in ``state`` to those
+in ``params``.  Each accepted increment becomes the reference for the next (updated
+Lagrangian), so nodal and section rotations of any size are reached through small
+incremental Gibbs-Rodriguez parameters.  A failed increment is halved and retried; the
+whole path runs inside one jitted ``lax.while_loop``, compiled once per model.
+
+Linear: the paper's Eq. 14 form, ``K u = f`` with ``K = -dr/dq`` of the internal forces at
+the stress-free reference configuration (no load stiffness, no prestress).
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from .. import assembly
+from ..errors import SolverError, Status
+from ..model import LoadParams, Model, Params
+from ..newton import NewtonOptions, dof_weights, newton
+from ..results import StaticSolution, relative_rotation_vectors, section_forces
+from ..rotations import rotation_from_g
+from ..state import State, advance, initial_state
+
+__all__ = ["solve_static", "solve_linear_static", "evaluate", "force_scale"]
+
+
+def force_scale(model: Model, lp: LoadParams):
+    """Scale of the applied loads (N): largest force, or couple / length scale."""
+    L = model.length_scale
+    parts = [jnp.array(1e-12)]
+    for a in lp:
+        if a.shape[0]:
+            parts.append(jnp.max(jnp.abs(a[:, :3])))
+            parts.append(jnp.max(jnp.abs(a[:, 3:])) / L)
+    return jnp.max(jnp.stack(parts))
+
+
+def _terms(model, params, state, lp, prestress=None, with_beams=True, with_loads=True):
+    terms = []
+    if with_beams and model.n_beams:
+        terms.append(assembly.beam_term(model, params, state, prestress))
+    if with_loads:
+        terms += assembly.load_terms(model, params, state, lp)
+    return terms
+
+
+def _rj(model, params, state, lp):
+    terms = _terms(model, params, state, lp)
+    dead = assembly.dead_load_vector(model, lp)
+
+    def rj(q):
+        r, J, _ = assembly.residual_and_jacobian(model, terms, q)
+        return r + dead, J
+
+    return rj
+
+
+def evaluate(model: Model, params: Params, state: State, q=None):
+    """Residual (N, 6) and beam section report at ``state + q`` under ``state.loads``."""
+    q = jnp.zeros((model.n_nodes, 6)) if q is None else q
+    terms = _terms(model, params, state, state.loads)
+    r, auxs = assembly.residual(model, terms, q)
+    r = r + assembly.dead_load_vector(model, state.loads)
+    return r, (auxs[0] if model.n_beams else None)
+
+
+class _PathResult(NamedTuple):
+    state: State
+    status: jnp.ndarray
+    load_factor: jnp.ndarray
+    steps: jnp.ndarray
+    iterations: jnp.ndarray
+    residual_norm: jnp.ndarray
+    step_size: jnp.ndarray
+
+
+def _interp(a: LoadParams, b: LoadParams, lam):
+    return LoadParams(*(x + lam * (y - x) for x, y in zip(a, b)))
+
+
+def _static_path(model: Model, opts: NewtonOptions, max_steps: int):
+    free = model.free_dofs
+    N = model.n_nodes
+
+    def run(params: Params, state: State, dlam0, min_dlam):
+        start, target = state.loads, params.loads
+        fs = jnp.maximum(force_scale(model, start), force_scale(model, target))
+        wr, wq = dof_weights(N, fs, model.length_scale)
+
+        def cond(c):
+            st, lam, dlam, status, steps, its, rn = c
+            return (lam < 1.0) & (status == Status.SUCCESS) & (steps < max_steps)
+
+        def body(c):
+            st, lam, dlam, status, steps, its, rn = c
+            lam_try = jnp.minimum(lam + dlam, 1.0)
+            lp = _interp(start, target, lam_try)
+            res = newton(_rj(model, params, st, lp), jnp.zeros((N, 6)), free, wr, wq, opts)
+            ok = res.status == Status.SUCCESS
+            _, sec = evaluate(model, params, st._replace(loads=lp), res.q)
+            new = advance(st, res.q, sec, lp) if model.n_beams else st
+            st = jax.tree_util.tree_map(lambda a, b: jnp.where(ok, a, b), new, st)
+            lam = jnp.where(ok, lam_try, lam)
+            dlam_next = jnp.where(ok, jnp.minimum(2.0 * dlam, dlam0), 0.5 * dlam)
+            status = jnp.where(ok | (dlam_next >= min_dlam), Status.SUCCESS, res.status).astype(jnp.int32)
+            return st, lam, dlam_next, status, steps + 1, its + res.iterations, res.residual_norm
+
+        init = (state, jnp.float64(0.0), jnp.float64(dlam0), jnp.int32(Status.SUCCESS), jnp.int32(0), jnp.int32(0), jnp.float64(0.0))
+        st, lam, dlam, status, steps, its, rn = jax.lax.while_loop(cond, body, init)
+        status = jnp.where((status == Status.SUCCESS) & (lam < 1.0), Status.STEP_TOO_SMALL, status)
+        return _PathResult(st, status, lam, steps, its, rn, dlam)
+
+    return run
+
+
+def _solution(model: Model, params: Params, state: State, status, steps=0, its=0) -> StaticSolution:
+    fn = model._cache.get("evaluate")
+    if fn is None:
+        fn = model._cache["evaluate"] = jax.jit(lambda p, s: evaluate(model, p, s))
+    r, sec = fn(params, state)
+    r = np.asarray(r)
+    x = np.asarray(state.x)
+    R = np.asarray(state.R)
+    return StaticSolution(
+        node_ids=model.node_ids,
+        position=x,
+        rotation=R,
+        displacement=x - np.asarray(params.nodes.position),
+        rotation_vector=relative_rotation_vectors(R, np.asarray(params.nodes.orientation)),
+        reactions={model.node_ids[i]: -r[i] for i in model.clamped_nodes},
+        sections=section_forces(sec, model.beam_arclength),
+        status=Status(int(status)),
+        load_steps=int(steps),
+        iterations=int(its),
+        state=state,
+    )
+
+
+def solve_static(model: Model, params: Params, state: State | None = None, *, steps: int = 1,
+                 min_step: float = 1e-6, max_steps: int = 10_000, newton_options: NewtonOptions = NewtonOptions(),
+                 raise_on_failure: bool = True) -> StaticSolution:
+    """Nonlinear static equilibrium under ``params.loads``.
+
+    Starts from ``state`` (default: the stress-free initial state) and ramps the loads
+    from ``state.loads`` to ``params.loads`` in ``steps`` equal increments, halving an
+    increment that fails (down to ``min_step`` of the total).  Raises
+    :class:`~jfvbeam.errors.SolverError` on failure (or returns the partial solution with
+    its status when ``raise_on_failure`` is false).
+    """
+    if int(steps) < 1:
+        raise ValueError(f"steps must be >= 1, got {steps}")
+    state = initial_state(params) if state is None else state
+    key = ("static", newton_options, int(max_steps))
+    fn = model._cache.get(key)
+    if fn is None:
+        fn = model._cache[key] = jax.jit(_static_path(model, newton_options, int(max_steps)))
+    out = fn(params, state, jnp.float64(1.0 / steps), jnp.float64(min_step))
+    status = Status(int(out.status))
+    if status != Status.SUCCESS and raise_on_failure:
+        raise SolverError(
+            f"static solve failed at load step {int(out.steps)} (load factor {float(out.load_factor):.6g} of 1 "
+            f"reached, last increment {float(out.step_size):.3g}): {status.describe()}; "
+            f"scaled residual {float(out.residual_norm):.3e}"
+        )
+    return _solution(model, params, out.state, status, out.steps, out.iterations)
+
+
+def _linear_system(model: Model):
+    """Jitted ``params -> (q, r_int_lin, sections_lin)`` of the linear analysis."""
+    free = model.free_dofs
+
+    def run(params: Params):
+        st = initial_state(params)
+        lp = params.loads
+        q0 = jnp.zeros((model.n_nodes, 6))
+        terms_int = _terms(model, params, st, lp, with_loads=False)
+        _, K, _ = assembly.residual_and_jacobian(model, terms_int, q0)
+        r_ext, _ = assembly.residual(model, _terms(model, params, st, lp, with_beams=False), q0)
+        r_ext = (r_ext + assembly.dead_load_vector(model, lp)).reshape(-1)
+        qf = jnp.linalg.solve(K[jnp.ix_(free, free)], -r_ext[free])
+        q = jnp.zeros(6 * model.n_nodes).at[free].set(qf)
+        reac = -(K @ q + r_ext)
+        if model.n_beams:
+            term = terms_int[0]
+            f = lambda qq: jax.vmap(assembly.beam3.sections)(qq[term.conn], term.data)
+            sec0, dsec = jax.jvp(f, (q0,), (q.reshape(-1, 6),))
+            sec = sec0._replace(theta=dsec.theta, theta_local=dsec.theta_local, psi=dsec.psi,
+                                position=sec0.position + dsec.position)
+        else:
+            sec = None
+        return q.reshape(-1, 6), reac.reshape(-1, 6), sec
+
+    return run
+
+
+def solve_linear_static(model: Model, params: Params) -> StaticSolution:
+    """Linear static analysis about the stress-free reference (paper Eq. 14).
+
+    Positions are ``x0 + u``; rotations ``R(phi) R0`` with the small rotation vector
+    ``phi``, which is reported as ``rotation_vector``; internal forces are the
+    linearised ones.
+    """
+    fn = model._cache.get("linear")
+    if fn is None:
+        fn = model._cache["linear"] = jax.jit(_linear_system(model))
+    q, reac, sec = fn(params)
+    q = np.asarray(q)
+    reac = np.asarray(reac)
+    x0 = np.asarray(params.nodes.position)
+    R = np.asarray(rotation_from_g(jnp.asarray(q[:, 3:]))) @ np.asarray(params.nodes.orientation)
+    return StaticSolution(
+        node_ids=model.node_ids,
+        position=x0 + q[:, :3],
+        rotation=R,
+        displacement=q[:, :3],
+        rotation_vector=q[:, 3:],
+        reactions={model.node_ids[i]: reac[i] for i in model.clamped_nodes},
+        sections=section_forces(sec, model.beam_arclength),
+        status=Status.SUCCESS,
+    )

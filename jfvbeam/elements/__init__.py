@@ -1,0 +1,1 @@
+"""Element kernels: pure functions of one element, vmapped by :mod:`jfvbeam.assembly`."""

@@ -1,0 +1,140 @@
+"""The three-node finite-volume beam (Ghiringhelli, Masarati & Mantegazza, AIAA J. 2000).
+
+Nodes at ``xi = -1, 0, 1``; reference points ``p_i = x_i + R_i f_i`` (offsets ``f_i`` in
+the node frames); parabolic interpolation of positions and of the *incremental*
+modified Gibbs-Rodriguez parameters; two evaluation points at ``xi = -+1/sqrt(3)`` with
+their own material frames and 6x6 laws.
+
+Updated-Lagrangian strains at an evaluation point (section frame, tilde), relative to the
+last converged state ``r``:
+
+    eps~ = eps~_r + R_r^T [ (R_D - I)^T p'_r + R_D^T dp' ]      (= R^T p' - p~'_0)
+    kap~ = R^T G(g) g' + kap~_r
+
+with ``R = R_D R_r``, ``R_D = R(g)``, ``g, g'`` interpolated from the nodes and ``'`` the
+derivative with respect to the initial arc length.  Writing strains as increments keeps
+the float64 round-off floor of the residual low.  Internal forces ``theta = R (D psi~ +
+theta~_pre)`` (global frame) reach the nodes through the arm matrix (paper Eq. 10):
+
+    node 1:  ( t_I,          m_I + (p_I - x_1) x t_I )
+    node 2:  ( t_II - t_I,   m_II - m_I + (p_II - x_2) x t_II - (p_I - x_2) x t_I )
+    node 3:  ( -t_II,        -m_II - (p_II - x_3) x t_II )
+
+These are the forces the beam exerts on its nodes (N, N m, global frame); the nodal
+equilibrium residual is their sum with the external loads.
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import jax.numpy as jnp
+import numpy as np
+
+from ..rotations import G_from_g, rotation_delta_from_g
+
+XI = np.array([-1.0, 1.0]) / np.sqrt(3.0)  # evaluation points I, II
+
+
+def shape(xi):
+    """Parabolic shape functions ``N(xi)`` (nodes at -1, 0, 1)."""
+    xi = np.asarray(xi, dtype=float)
+    return np.stack([0.5 * xi * (xi - 1.0), 1.0 - xi * xi, 0.5 * xi * (xi + 1.0)], -1)
+
+
+def shape_deriv(xi):
+    """``dN/dxi``."""
+    xi = np.asarray(xi, dtype=float)
+    return np.stack([xi - 0.5, -2.0 * xi, xi + 0.5], -1)
+
+
+N_EVAL = shape(XI)  # (2, 3)
+DN_EVAL = shape_deriv(XI)  # (2, 3)
+
+
+class BeamData(NamedTuple):
+    """Per-element data of the kernel (one element; vmapped with a leading axis)."""
+
+    x_ref: jnp.ndarray  # (3, 3) node positions at the last converged state, m
+    R_ref: jnp.ndarray  # (3, 3, 3) node rotations at the last converged state
+    offset: jnp.ndarray  # (3, 3) offsets f_i, node frames, m
+    sec_R_ref: jnp.ndarray  # (2, 3, 3) section frames at the last converged state
+    sec_eps_ref: jnp.ndarray  # (2, 3) strains (section frame) at the last converged state
+    sec_kap_ref: jnp.ndarray  # (2, 3) curvatures (section frame), 1/m
+    dN: jnp.ndarray  # (2, 3) dN/ds at the evaluation points, 1/m
+    D: jnp.ndarray  # (2, 6, 6) stiffness, section frame
+    prestress: jnp.ndarray  # (2, 6) prestress theta~_pre, section frame
+
+
+class BeamSections(NamedTuple):
+    """What a kernel call reports about its evaluation points."""
+
+    R: jnp.ndarray  # (2, 3, 3) current section frames
+    psi: jnp.ndarray  # (2, 6) strains and curvatures, section frame
+    theta_local: jnp.ndarray  # (2, 6) internal forces and moments, section frame
+    theta: jnp.ndarray  # (2, 6) internal forces and moments, global frame
+    position: jnp.ndarray  # (2, 3) evaluation point positions
+
+
+def ds_dxi(x0, R0, offset):
+    """Initial ``|dp/dxi|`` at the evaluation points, from the initial reference points."""
+    p0 = x0 + jnp.einsum("kij,kj->ki", R0, offset)
+    dp = jnp.einsum("jk,ki->ji", DN_EVAL, p0)
+    return jnp.linalg.norm(dp, axis=-1)
+
+
+def sections(q, d: BeamData) -> BeamSections:
+    """Strains, curvatures and internal forces at the two evaluation points.
+
+    ``q`` (3, 6): per node the displacement ``u`` (m) and the incremental rotation
+    parameters ``g`` relative to ``d.R_ref``.
+    """
+    u, g = q[:, :3], q[:, 3:]
+    dR = rotation_delta_from_g(g)  # (3,3,3) R_D - I per node
+    f_ref = jnp.einsum("kij,kj->ki", d.R_ref, d.offset)  # R_r f
+    df = jnp.einsum("kij,kj->ki", dR, f_ref)  # (R - R_r) f
+    dp_nodes = u + df  # increment of the reference points
+    p_prime_ref = d.dN @ (d.x_ref + f_ref)  # (2,3)
+    dp_prime = d.dN @ dp_nodes
+    g_s = N_EVAL @ g  # (2,3)
+    g_s_prime = d.dN @ g
+    dR_s = rotation_delta_from_g(g_s)  # (2,3,3)
+    R_s = d.sec_R_ref + dR_s @ d.sec_R_ref
+    # eps~ = eps~_r + R_r^T [ (R_D - I)^T p'_r + R_D^T dp' ]
+    inner = jnp.einsum("jki,jk->ji", dR_s, p_prime_ref) + dp_prime + jnp.einsum("jki,jk->ji", dR_s, dp_prime)
+    eps = d.sec_eps_ref + jnp.einsum("jki,jk->ji", d.sec_R_ref, inner)
+    kap = d.sec_kap_ref + jnp.einsum("jki,jk->ji", R_s, jnp.einsum("jik,jk->ji", G_from_g(g_s), g_s_prime))
+    psi = jnp.concatenate([eps, kap], -1)
+    theta_loc = jnp.einsum("jab,jb->ja", d.D, psi) + d.prestress
+    t = jnp.einsum("jik,jk->ji", R_s, theta_loc[:, :3])
+    m = jnp.einsum("jik,jk->ji", R_s, theta_loc[:, 3:])
+    # evaluation point positions: x_r (interpolated) + increments
+    pos = N_EVAL @ (d.x_ref + f_ref + dp_nodes)
+    return BeamSections(R_s, psi, theta_loc, jnp.concatenate([t, m], -1), pos)
+
+
+def nodal_forces(q, d: BeamData, s: BeamSections):
+    """Forces and moments (about the nodes) that the beam exerts on its 3 nodes, (3, 6)."""
+    u = q[:, :3]
+    x = d.x_ref + u
+    tI, tII = s.theta[0, :3], s.theta[1, :3]
+    mI, mII = s.theta[0, 3:], s.theta[1, 3:]
+    pI, pII = s.position
+    # arms p_J - x_i; written as differences of small increments where possible
+    aI1, aI2 = pI - x[0], pI - x[1]
+    aII2, aII3 = pII - x[1], pII - x[2]
+    F = jnp.stack([tI, tII - tI, -tII])
+    M = jnp.stack(
+        [
+            mI + jnp.cross(aI1, tI),
+            mII - mI + jnp.cross(aII2, tII) - jnp.cross(aI2, tI),
+            -mII - jnp.cross(aII3, tII),
+        ]
+    )
+    return jnp.concatenate([F, M], -1)
+
+
+def residual(q, d: BeamData):
+    """Element residual contribution (3, 6) and the section report."""
+    s = sections(q, d)
+    return nodal_forces(q, d, s), s

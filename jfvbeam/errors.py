@@ -1,0 +1,32 @@
+"""Exceptions and solver status codes."""
+
+from __future__ import annotations
+
+import enum
+
+__all__ = ["ModelError", "SolverError", "Status"]
+
+
+class ModelError(ValueError):
+    """Invalid model input, raised when the model is built; the message names the item."""
+
+
+class SolverError(RuntimeError):
+    """A solver failed; the message states where (load step / time) and why."""
+
+
+class Status(enum.IntEnum):
+    """Result code carried out of jitted solvers."""
+
+    SUCCESS = 0
+    MAX_ITERATIONS = 1  # Newton did not converge in the allowed iterations
+    NONFINITE = 2  # NaN/inf in residual or update (singular Jacobian, blow-up)
+    STEP_TOO_SMALL = 3  # step cutting reached the minimum step
+
+    def describe(self):
+        return {
+            0: "converged",
+            1: "Newton did not converge within the iteration limit",
+            2: "non-finite residual or Newton update (singular Jacobian or divergence)",
+            3: "step size cut below the minimum without convergence",
+        }[int(self)]
