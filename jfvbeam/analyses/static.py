@@ -93,25 +93,30 @@ def _static_path(model: Model, opts: NewtonOptions, max_steps: int):
         wr, wq = dof_weights(N, fs, model.length_scale)
 
         def cond(c):
-            st, lam, dlam, status, steps, its, rn = c
+            st, lam, dlam, status, steps, its, rn, q_prev, dlam_prev = c
             return (lam < 1.0) & (status == Status.SUCCESS) & (steps < max_steps)
 
         def body(c):
-            st, lam, dlam, status, steps, its, rn = c
+            st, lam, dlam, status, steps, its, rn, q_prev, dlam_prev = c
             lam_try = jnp.minimum(lam + dlam, 1.0)
             lp = _interp(start, target, lam_try)
-            res = newton(_rj(model, params, st, lp), jnp.zeros((N, 6)), free, wr, wq, opts)
+            # secant predictor: repeat the last converged increment, scaled to this step
+            q0 = q_prev * ((lam_try - lam) / jnp.where(dlam_prev > 0, dlam_prev, 1.0))
+            res = newton(_rj(model, params, st, lp), q0, free, wr, wq, opts)
             ok = res.status == Status.SUCCESS
+            q_prev = jnp.where(ok, res.q, 0.0)
+            dlam_prev = jnp.where(ok, lam_try - lam, 0.0)
             _, sec = evaluate(model, params, st._replace(loads=lp), res.q)
             new = advance(st, res.q, sec, lp) if model.n_beams else st
             st = jax.tree_util.tree_map(lambda a, b: jnp.where(ok, a, b), new, st)
             lam = jnp.where(ok, lam_try, lam)
             dlam_next = jnp.where(ok, jnp.minimum(2.0 * dlam, dlam0), 0.5 * dlam)
             status = jnp.where(ok | (dlam_next >= min_dlam), Status.SUCCESS, res.status).astype(jnp.int32)
-            return st, lam, dlam_next, status, steps + 1, its + res.iterations, res.residual_norm
+            return st, lam, dlam_next, status, steps + 1, its + res.iterations, res.residual_norm, q_prev, dlam_prev
 
-        init = (state, jnp.float64(0.0), jnp.float64(dlam0), jnp.int32(Status.SUCCESS), jnp.int32(0), jnp.int32(0), jnp.float64(0.0))
-        st, lam, dlam, status, steps, its, rn = jax.lax.while_loop(cond, body, init)
+        init = (state, jnp.float64(0.0), jnp.float64(dlam0), jnp.int32(Status.SUCCESS), jnp.int32(0), jnp.int32(0),
+                jnp.float64(0.0), jnp.zeros((N, 6)), jnp.float64(0.0))
+        st, lam, dlam, status, steps, its, rn, _, _ = jax.lax.while_loop(cond, body, init)
         status = jnp.where((status == Status.SUCCESS) & (lam < 1.0), Status.STEP_TOO_SMALL, status)
         return _PathResult(st, status, lam, steps, its, rn, dlam)
 
