@@ -1,13 +1,16 @@
-"""Assembly: gather nodal unknowns, run vmapped element kernels, scatter residual and Jacobian.
+"""Assembly: gather unknowns, run vmapped element kernels, scatter residual and Jacobian.
 
-Each element kind present in a model is one *term*: a connectivity array (static), a
-kernel (a pure function of one element's nodal unknowns and data), and the data stacked
-over the elements of that kind.  Kinds absent from a model contribute no term and so no
-code to the compiled function.  Element Jacobians are ``jax.jacfwd`` of the kernels,
+Each element kind present in a model is one *term*: an index array ``idx`` (n, k) into the
+global unknown vector (static, numpy), a kernel (a pure function of one element's local
+unknowns ``z[idx[e]]`` and data, returning its local residual), and the data stacked over
+the n elements of that kind.  Kinds absent from a model contribute no term and therefore
+no code to the compiled function.  Element Jacobians are ``jax.jacfwd`` of the kernels,
 vmapped; nothing is differentiated at the level of the assembled residual.
 
-The residual ``r`` (N, 6) is the sum of all forces and moments (about the node) acting on
-each node, global frame; equilibrium is ``r = 0``.  ``J = dr/dq``.
+Unknown vector ``z``: per node ``(u, g)`` (6 N entries: displacement, incremental
+rotation parameters), then the Lagrange multipliers of the joints.  The residual of a node
+is the sum of all forces and moments (about the node, global frame) acting on it; a joint
+adds its scaled constraint equations.  Equilibrium is ``r(z) = 0``; ``J = dr/dz``.
 """
 
 from __future__ import annotations
@@ -24,9 +27,27 @@ from .state import State
 
 
 class Term(NamedTuple):
-    conn: np.ndarray  # (n, k) node indices, static
-    kernel: Callable  # (q (k, 6), data) -> ((k, 6), aux)
+    idx: np.ndarray  # (n, k) indices into the unknown vector, static
+    kernel: Callable  # (z_loc (k,), data) -> (r_loc (k,), aux)
     data: Any  # pytree, leading axis n
+
+
+def node_dofs(conn):
+    """Unknown indices (n, 6 k) of the nodes ``conn`` (n, k)."""
+    conn = np.asarray(conn)
+    return (conn[:, :, None] * 6 + np.arange(6)).reshape(conn.shape[0], -1)
+
+
+def node_term(conn, kernel, data, with_aux=False):
+    """A term whose kernel acts on ``q`` (k, 6) of its k nodes and returns (k, 6)."""
+    k = np.asarray(conn).shape[1]
+
+    def flat(z, d):
+        out = kernel(z.reshape(k, 6), d)
+        out, aux = out if with_aux else (out, None)
+        return out.reshape(-1), aux
+
+    return Term(node_dofs(conn), flat, data)
 
 
 def beam_geometry(params: Params, beam_nodes):
@@ -36,9 +57,9 @@ def beam_geometry(params: Params, beam_nodes):
     return jnp.asarray(beam3.DN_EVAL)[None] / ds[..., None]
 
 
-def beam_term(model: Model, params: Params, state: State, prestress=None) -> Term:
+def beam_data(model: Model, params: Params, state: State, prestress=None) -> beam3.BeamData:
     c = model.beam_nodes
-    data = beam3.BeamData(
+    return beam3.BeamData(
         x_ref=state.x[c],
         R_ref=state.R[c],
         offset=params.beams.offset,
@@ -49,66 +70,66 @@ def beam_term(model: Model, params: Params, state: State, prestress=None) -> Ter
         D=params.beams.stiffness,
         prestress=params.beams.prestress if prestress is None else prestress,
     )
-    return Term(c, beam3.residual, data)
 
 
-def _no_aux(kernel):
-    return lambda q, d: (kernel(q, d), None)
+def beam_term(model: Model, params: Params, state: State, prestress=None) -> Term:
+    return node_term(model.beam_nodes, beam3.residual, beam_data(model, params, state, prestress), with_aux=True)
 
 
-def load_terms(model: Model, params: Params, state: State, lp: LoadParams):
-    """Terms for motion-dependent loads (follower nodal, distributed); dead ones are separate."""
+def load_terms(model: Model, params: Params, state: State, lp: LoadParams, scale=1.0):
+    """Terms for motion-dependent loads (follower nodal, distributed); dead ones are separate.
+
+    ``scale`` multiplies the load values (a time-function amplitude in dynamics).
+    """
     terms = []
     if len(model.follower_nodes):
         n = model.follower_nodes
-        terms.append(Term(n[:, None], _no_aux(loads.follower_residual), loads.FollowerData(state.R[n], lp.follower)))
+        s = scale if np.ndim(scale) == 0 else scale[0]
+        terms.append(node_term(n[:, None], loads.follower_residual, loads.FollowerData(state.R[n], s * lp.follower)))
     if len(model.distributed_beams):
         b = model.distributed_beams
         c = model.beam_nodes[b]
         w = jax.vmap(loads.quad_weights)(params.nodes.position[c], params.nodes.orientation[c], params.beams.offset[b])
-        data = loads.DistributedData(state.x[c], state.R[c], params.beams.offset[b], w, lp.distributed)
-        terms.append(Term(c, _no_aux(loads.distributed_residual), data))
+        s = scale if np.ndim(scale) == 0 else scale[1]
+        data = loads.DistributedData(state.x[c], state.R[c], params.beams.offset[b], w, s * lp.distributed)
+        terms.append(node_term(c, loads.distributed_residual, data))
     return terms
 
 
-def dead_load_vector(model: Model, lp: LoadParams):
-    r = jnp.zeros((model.n_nodes, 6))
+def dead_load_vector(model: Model, lp: LoadParams, n_unknowns=None):
+    """Dead nodal loads as a flat residual contribution (n_unknowns,)."""
+    n = 6 * model.n_nodes if n_unknowns is None else n_unknowns
+    r = jnp.zeros(n)
     if len(model.dead_nodes):
-        r = r.at[model.dead_nodes].add(lp.dead)
+        r = r.at[node_dofs(model.dead_nodes[:, None])].add(lp.dead)
     return r
 
 
-def residual(model: Model, terms, q):
-    """Assembled residual (N, 6) of ``terms`` and the list of their aux outputs."""
-    r = jnp.zeros((model.n_nodes, 6))
+def residual(terms, z):
+    """Assembled residual (like ``z``) of ``terms`` and the list of their aux outputs."""
+    r = jnp.zeros_like(z)
     auxs = []
     for t in terms:
-        out, aux = jax.vmap(t.kernel)(q[t.conn], t.data)
-        r = r.at[t.conn].add(out)
+        out, aux = jax.vmap(t.kernel)(z[t.idx], t.data)
+        r = r.at[t.idx].add(out)
         auxs.append(aux)
     return r, auxs
 
 
-def _dof_rows(conn):
-    return (conn[:, :, None] * 6 + np.arange(6)).reshape(conn.shape[0], -1)
-
-
-def residual_and_jacobian(model: Model, terms, q):
-    """Residual (N, 6), dense Jacobian (6N, 6N) and aux outputs of ``terms``."""
-    n6 = 6 * model.n_nodes
-    r = jnp.zeros((model.n_nodes, 6))
-    J = jnp.zeros((n6, n6))
+def residual_and_jacobian(terms, z):
+    """Residual (n,), dense Jacobian (n, n) and aux outputs of ``terms`` at ``z`` (n,)."""
+    n = z.shape[0]
+    r = jnp.zeros(n)
+    J = jnp.zeros((n, n))
     auxs = []
     for t in terms:
-        k = t.conn.shape[1]
 
-        def flat(qf, d, kernel=t.kernel, k=k):
-            out, aux = kernel(qf.reshape(k, 6), d)
-            return out.reshape(-1), (out, aux)
+        def f(zl, d, kernel=t.kernel):
+            out, aux = kernel(zl, d)
+            return out, (out, aux)
 
-        Je, (out, aux) = jax.vmap(jax.jacfwd(flat, has_aux=True))(q[t.conn].reshape(len(t.conn), -1), t.data)
-        rows = _dof_rows(t.conn)
-        r = r.at[t.conn].add(out)
-        J = J.at[rows[:, :, None], rows[:, None, :]].add(Je)
+        Je, (out, aux) = jax.vmap(jax.jacfwd(f, has_aux=True))(z[t.idx], t.data)
+        r = r.at[t.idx].add(out)
+        J = J.at[t.idx[:, :, None], t.idx[:, None, :]].add(Je)
         auxs.append(aux)
     return r, J, auxs

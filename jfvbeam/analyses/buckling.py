@@ -48,14 +48,15 @@ def _matrices(model: Model):
         _, _, sec = lin(params)
         st = initial_state(params)
         q0 = jnp.zeros((model.n_nodes, 6))
-        _, K0, _ = assembly.residual_and_jacobian(model, _terms(model, params, st, params.loads, with_loads=False), q0)
+        z0 = q0.reshape(-1)
+        _, K0, _ = assembly.residual_and_jacobian(_terms(model, params, st, params.loads, with_loads=False), z0)
         _, Kp, _ = assembly.residual_and_jacobian(
-            model, _terms(model, params, st, params.loads, prestress=params.beams.prestress + sec.theta_local,
-                          with_loads=False), q0)
+            _terms(model, params, st, params.loads, prestress=params.beams.prestress + sec.theta_local,
+                   with_loads=False), z0)
         Ks = Kp - K0
         lt = _terms(model, params, st, params.loads, with_beams=False)
         if lt:
-            _, KL, _ = assembly.residual_and_jacobian(model, lt, q0)
+            _, KL, _ = assembly.residual_and_jacobian(lt, z0)
             Ks = Ks + KL
         return K0, Ks
 

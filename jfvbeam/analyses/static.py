@@ -54,7 +54,7 @@ def _rj(model, params, state, lp):
     dead = assembly.dead_load_vector(model, lp)
 
     def rj(q):
-        r, J, _ = assembly.residual_and_jacobian(model, terms, q)
+        r, J, _ = assembly.residual_and_jacobian(terms, q.reshape(-1))
         return r + dead, J
 
     return rj
@@ -64,9 +64,9 @@ def evaluate(model: Model, params: Params, state: State, q=None):
     """Residual (N, 6) and beam section report at ``state + q`` under ``state.loads``."""
     q = jnp.zeros((model.n_nodes, 6)) if q is None else q
     terms = _terms(model, params, state, state.loads)
-    r, auxs = assembly.residual(model, terms, q)
+    r, auxs = assembly.residual(terms, q.reshape(-1))
     r = r + assembly.dead_load_vector(model, state.loads)
-    return r, (auxs[0] if model.n_beams else None)
+    return r.reshape(-1, 6), (auxs[0] if model.n_beams else None)
 
 
 class _PathResult(NamedTuple):
@@ -183,16 +183,17 @@ def _linear_system(model: Model):
         st = initial_state(params)
         lp = params.loads
         q0 = jnp.zeros((model.n_nodes, 6))
+        z0 = q0.reshape(-1)
         terms_int = _terms(model, params, st, lp, with_loads=False)
-        _, K, _ = assembly.residual_and_jacobian(model, terms_int, q0)
-        r_ext, _ = assembly.residual(model, _terms(model, params, st, lp, with_beams=False), q0)
-        r_ext = (r_ext + assembly.dead_load_vector(model, lp)).reshape(-1)
+        _, K, _ = assembly.residual_and_jacobian(terms_int, z0)
+        r_ext, _ = assembly.residual(_terms(model, params, st, lp, with_beams=False), z0)
+        r_ext = r_ext + assembly.dead_load_vector(model, lp)
         qf = jnp.linalg.solve(K[jnp.ix_(free, free)], -r_ext[free])
         q = jnp.zeros(6 * model.n_nodes).at[free].set(qf)
         reac = -(K @ q + r_ext)
         if model.n_beams:
-            term = terms_int[0]
-            f = lambda qq: jax.vmap(assembly.beam3.sections)(qq[term.conn], term.data)
+            data = assembly.beam_data(model, params, st)
+            f = lambda qq: jax.vmap(assembly.beam3.sections)(qq[model.beam_nodes], data)
             sec0, dsec = jax.jvp(f, (q0,), (q.reshape(-1, 6),))
             sec = sec0._replace(theta=dsec.theta, theta_local=dsec.theta_local, psi=dsec.psi,
                                 position=sec0.position + dsec.position)

@@ -28,6 +28,7 @@ from __future__ import annotations
 
 from typing import NamedTuple
 
+import jax
 import jax.numpy as jnp
 import numpy as np
 
@@ -83,8 +84,8 @@ def ds_dxi(x0, R0, offset):
     return jnp.linalg.norm(dp, axis=-1)
 
 
-def sections(q, d: BeamData) -> BeamSections:
-    """Strains, curvatures and internal forces at the two evaluation points.
+def strains(q, d: BeamData):
+    """Section frames (2, 3, 3), strains and curvatures psi~ (2, 6), positions (2, 3).
 
     ``q`` (3, 6): per node the displacement ``u`` (m) and the incremental rotation
     parameters ``g`` relative to ``d.R_ref``.
@@ -104,12 +105,21 @@ def sections(q, d: BeamData) -> BeamSections:
     inner = jnp.einsum("jki,jk->ji", dR_s, p_prime_ref) + dp_prime + jnp.einsum("jki,jk->ji", dR_s, dp_prime)
     eps = d.sec_eps_ref + jnp.einsum("jki,jk->ji", d.sec_R_ref, inner)
     kap = d.sec_kap_ref + jnp.einsum("jki,jk->ji", R_s, jnp.einsum("jik,jk->ji", G_from_g(g_s), g_s_prime))
-    psi = jnp.concatenate([eps, kap], -1)
+    pos = N_EVAL @ (d.x_ref + f_ref + dp_nodes)
+    return R_s, jnp.concatenate([eps, kap], -1), pos
+
+
+def sections(q, d: BeamData, psi_dot=None, E=None) -> BeamSections:
+    """Strains, curvatures and internal forces at the two evaluation points.
+
+    ``theta~ = D psi~ + theta~_pre (+ E psi~_dot for a viscoelastic law)``.
+    """
+    R_s, psi, pos = strains(q, d)
     theta_loc = jnp.einsum("jab,jb->ja", d.D, psi) + d.prestress
+    if E is not None:
+        theta_loc = theta_loc + jnp.einsum("jab,jb->ja", E, psi_dot)
     t = jnp.einsum("jik,jk->ji", R_s, theta_loc[:, :3])
     m = jnp.einsum("jik,jk->ji", R_s, theta_loc[:, 3:])
-    # evaluation point positions: x_r (interpolated) + increments
-    pos = N_EVAL @ (d.x_ref + f_ref + dp_nodes)
     return BeamSections(R_s, psi, theta_loc, jnp.concatenate([t, m], -1), pos)
 
 
@@ -135,6 +145,22 @@ def nodal_forces(q, d: BeamData, s: BeamSections):
 
 
 def residual(q, d: BeamData):
-    """Element residual contribution (3, 6) and the section report."""
+    """Element residual contribution (3, 6) and the section report (elastic law)."""
     s = sections(q, d)
     return nodal_forces(q, d, s), s
+
+
+def viscoelastic_residual(q, q_dot, d: BeamData, E):
+    """Residual (3, 6) and report for ``theta~ = D psi~ + E psi~_dot``.
+
+    ``q_dot`` (3, 6): rates of the nodal unknowns (``u_dot = v``, ``g_dot = G(g)^-1 omega``);
+    the strain rate is the directional derivative of the (objective) section strains.
+    """
+    psi_dot = jax.jvp(lambda qq: strains(qq, d)[1], (q,), (q_dot,))[1]
+    s = sections(q, d, psi_dot, E)
+    return nodal_forces(q, d, s), s
+
+
+def strain_energy(psi, D, ds_dxi):
+    """Two-point Gauss estimate of the strain energy of one element (J)."""
+    return 0.5 * jnp.sum(jnp.einsum("ja,jab,jb->j", psi, D, psi) * ds_dxi)

@@ -1,0 +1,146 @@
+"""Inertia: rigid bodies on nodes, lumped and consistent beam inertia, gravity.
+
+A rigid body attached to a node is described, in the node frame, by its mass ``m`` (kg),
+static moment ``S = m c`` about the node (kg m; ``c`` the centre of mass) and inertia
+``J`` about the node (kg m^2).  With the node kinematics (global frame) the forces and
+moments about the node that inertia and gravity exert on it are
+
+    F = -(m a + wd x S_g + w x (w x S_g)) + m grav
+    M = -(S_g x a + J_g wd + w x J_g w) + S_g x grav
+
+with ``S_g = R S``, ``J_g = R J R^T``.
+
+Beam inertia uses the section mass per unit length, linearly interpolated in ``xi``
+between the two evaluation points, over each finite volume (3 Gauss points):
+
+* *lumped*: each volume becomes a rigid body on its node (MBDyn's recipe: the element is
+  cut at the evaluation points, i.e. at +-l/(2 sqrt 3) from the middle node);
+* *consistent*: the paper's Eq. 7 — inertia forces of the continuously moving volume,
+  ``p(xi)`` and its acceleration interpolated from the nodes, moments about the node at
+  current positions.  The centre-of-mass offset and inertia of a volume's sections turn
+  with that volume's node (a second-order approximation of the section rotation).
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from ..rotations import skew
+from .beam3 import XI, shape_deriv
+from .loads import QUAD_N, QUAD_W, QUAD_XI
+
+
+class RigidBody(NamedTuple):
+    mass: jnp.ndarray  # ()
+    S: jnp.ndarray  # (3,) static moment about the node, node frame
+    J: jnp.ndarray  # (3, 3) inertia about the node, node frame
+
+
+def body_forces(kin, body: RigidBody, grav):
+    """(6,) inertia + gravity force and moment about the node, global frame."""
+    Sg = kin.R @ body.S
+    Jg = kin.R @ body.J @ kin.R.T
+    m = body.mass
+    F = -(m * kin.a + jnp.cross(kin.wd, Sg) + jnp.cross(kin.w, jnp.cross(kin.w, Sg))) + m * grav
+    M = -(jnp.cross(Sg, kin.a) + Jg @ kin.wd + jnp.cross(kin.w, Jg @ kin.w)) + jnp.cross(Sg, grav)
+    return jnp.concatenate([F, M])
+
+
+def body_kinetic_energy(kin, body: RigidBody):
+    Sg = kin.R @ body.S
+    Jg = kin.R @ body.J @ kin.R.T
+    return 0.5 * body.mass * kin.v @ kin.v + kin.v @ jnp.cross(kin.w, Sg) + 0.5 * kin.w @ Jg @ kin.w
+
+
+def body_from_cm(mass, cm, J_cm):
+    """Rigid body from mass, centre of mass (node frame) and inertia about it (node frame)."""
+    c = jnp.asarray(cm)
+    cx = skew(c)
+    return RigidBody(jnp.asarray(mass), mass * c, jnp.asarray(J_cm) - mass * cx @ cx)
+
+
+class SectionMass(NamedTuple):
+    """Beam section mass per unit length at the two evaluation points, section frames."""
+
+    mass: jnp.ndarray  # (E, 2) kg/m
+    centre: jnp.ndarray  # (E, 2, 3) centre of mass offset (0, y, z), m
+    inertia: jnp.ndarray  # (E, 2, 3, 3) about the centre of mass, kg m
+
+
+class VolumeMass(NamedTuple):
+    """Per beam, volume and Gauss point: mass weight and section data in the node frame."""
+
+    w_mass: jnp.ndarray  # (3, 3) m(xi) * ds weight, kg
+    c_node: jnp.ndarray  # (3, 3, 3) centre of mass offset from the reference line, node frame
+    J_node: jnp.ndarray  # (3, 3, 3, 3) inertia per weight, node frame
+    r_node: jnp.ndarray  # (3, 3, 3) reference-line point minus node, initial, node frame
+
+
+def volume_mass(x0, R0, offset, sec_R0, sm_m, sm_c, sm_J):
+    """Quadrature data of one beam (x0 (3,3), R0 (3,3,3), offset (3,3), sec_R0 (2,3,3))."""
+    p0 = x0 + jnp.einsum("kij,kj->ki", R0, offset)
+    ds = jnp.linalg.norm(jnp.einsum("vqk,ki->vqi", jnp.asarray(shape_deriv(QUAD_XI)), p0), axis=-1)
+    t = (QUAD_XI - XI[0]) / (XI[1] - XI[0])  # linear interpolation weight of point II
+    m = sm_m[0] + (sm_m[1] - sm_m[0]) * t
+    c = sm_c[0] + (sm_c[1] - sm_c[0]) * t[..., None]
+    J = sm_J[0] + (sm_J[1] - sm_J[0]) * t[..., None, None]
+    Rs = jnp.where((QUAD_XI < 0)[..., None, None], sec_R0[0], sec_R0[1])  # (3,3,3,3) section frame per point
+    Rn = R0[:, None]  # node frame of each volume's node
+    to_node = jnp.einsum("vqji,vqjk->vqik", jnp.broadcast_to(Rn, Rs.shape), Rs)  # R_n^T R_s
+    c_node = jnp.einsum("vqij,vqj->vqi", to_node, c)
+    J_node = jnp.einsum("vqij,vqjk,vqlk->vqil", to_node, J, to_node)
+    p_q = jnp.einsum("vqk,ki->vqi", QUAD_N, p0)
+    r_node = jnp.einsum("vji,vqj->vqi", R0, p_q - x0[:, None])
+    return VolumeMass(m * QUAD_W * ds, c_node, J_node * (QUAD_W * ds)[..., None, None], r_node)
+
+
+def lumped_bodies(vm: VolumeMass):
+    """(3,) rigid bodies, one per node, from one beam's volume data (initial geometry)."""
+    r = vm.r_node + vm.c_node  # centre of mass of each slice, from the node, node frame
+    w = vm.w_mass
+    mass = jnp.sum(w, 1)
+    S = jnp.einsum("vq,vqi->vi", w, r)
+    rr = jnp.einsum("vqi,vqi->vq", r, r)
+    par = w[..., None, None] * (rr[..., None, None] * jnp.eye(3) - r[..., :, None] * r[..., None, :])
+    J = jnp.sum(vm.J_node + par, 1)
+    return RigidBody(mass, S, J)
+
+
+def consistent_forces(kins, offset, vm: VolumeMass, grav):
+    """(3, 6) consistent inertia + gravity forces of one beam on its nodes (paper Eq. 7)."""
+    f_g = jnp.einsum("kij,kj->ki", kins.R, offset)  # current offsets R_k f_k
+    p_nodes = kins.x + f_g
+    pdd_nodes = kins.a + jnp.cross(kins.wd, f_g) + jnp.cross(kins.w, jnp.cross(kins.w, f_g))
+    N = jnp.asarray(QUAD_N)
+    p = jnp.einsum("vqk,ki->vqi", N, p_nodes)
+    pdd = jnp.einsum("vqk,ki->vqi", N, pdd_nodes)
+    w = jnp.einsum("vqk,ki->vqi", N, kins.w)
+    wd = jnp.einsum("vqk,ki->vqi", N, kins.wd)
+    Rv = kins.R[:, None]  # node frame of each volume
+    cg = jnp.einsum("vqij,vqj->vqi", jnp.broadcast_to(Rv, vm.J_node.shape), vm.c_node)
+    Jg = jnp.einsum("vij,vqjk,vlk->vqil", kins.R, vm.J_node, kins.R)
+    ac = pdd + jnp.cross(wd, cg) + jnp.cross(w, jnp.cross(w, cg))
+    m = vm.w_mass[..., None]
+    f = -m * ac + m * grav
+    mu = -jnp.cross(cg, m * ac) - jnp.einsum("vqij,vqj->vqi", Jg, wd) - jnp.cross(w, jnp.einsum("vqij,vqj->vqi", Jg, w))
+    mu = mu + jnp.cross(cg, m * grav)
+    arms = p - kins.x[:, None]
+    F = jnp.sum(f, 1)
+    M = jnp.sum(mu + jnp.cross(arms, f), 1)
+    return jnp.concatenate([F, M], -1)
+
+
+def consistent_kinetic_energy(kins, offset, vm: VolumeMass):
+    f_g = jnp.einsum("kij,kj->ki", kins.R, offset)
+    pd_nodes = kins.v + jnp.cross(kins.w, f_g)
+    N = jnp.asarray(QUAD_N)
+    pd = jnp.einsum("vqk,ki->vqi", N, pd_nodes)
+    w = jnp.einsum("vqk,ki->vqi", N, kins.w)
+    cg = jnp.einsum("vij,vqj->vqi", kins.R, vm.c_node)
+    Jg = jnp.einsum("vij,vqjk,vlk->vqil", kins.R, vm.J_node, kins.R)
+    vc = pd + jnp.cross(w, cg)
+    return 0.5 * jnp.sum(vm.w_mass * jnp.sum(vc * vc, -1)) + 0.5 * jnp.sum(jnp.einsum("vqi,vqij,vqj->vq", w, Jg, w))
