@@ -5,7 +5,8 @@ The three-node finite-volume beam of Ghiringhelli, Masarati & Mantegazza (AIAA J
 """
 
 from . import _config  # noqa: F401  (float64, compilation cache)
-from . import rotations
+from . import rotations, timefunctions
+from .analyses.dynamic import Simulation, simulate
 from .analyses.buckling import BucklingResult, solve_buckling
 from .analyses.static import evaluate, solve_linear_static, solve_static
 from .errors import ModelError, SolverError, Status
@@ -17,6 +18,9 @@ from .state import State, initial_state
 
 __all__ = [
     "rotations",
+    "timefunctions",
+    "simulate",
+    "Simulation",
     "ModelBuilder",
     "Model",
     "Params",

@@ -25,6 +25,8 @@ __all__ = ["ModelBuilder", "Model", "Params", "NodeParams", "BeamParams", "LoadP
 class NodeParams(NamedTuple):
     position: jnp.ndarray  # (N, 3) initial node positions, m
     orientation: jnp.ndarray  # (N, 3, 3) initial node frames (columns = node axes, global)
+    velocity: jnp.ndarray = None  # (N, 3) initial velocity, m/s
+    angular_velocity: jnp.ndarray = None  # (N, 3) initial angular velocity, rad/s, global
 
 
 class BeamParams(NamedTuple):
@@ -32,6 +34,8 @@ class BeamParams(NamedTuple):
     offset: jnp.ndarray  # (E, 3, 3) node-to-reference-point offsets, node frames, m
     orientation: jnp.ndarray  # (E, 2, 3, 3) initial section frames at the evaluation points
     prestress: jnp.ndarray  # (E, 2, 6) prestress theta~_pre, section frame, N and N m
+    damping: jnp.ndarray = None  # (E, 2, 6, 6) viscoelastic E (only if some beam has one)
+    mass: object = None  # inertia.SectionMass (only if beam inertia is on)
 
 
 class LoadParams(NamedTuple):
@@ -44,6 +48,10 @@ class Params(NamedTuple):
     nodes: NodeParams
     beams: BeamParams
     loads: LoadParams
+    bodies: object = None  # inertia.RigidBody stacked over Model.body_nodes
+    joints: tuple = ()  # one JointData (stacked) per Model.joint_groups entry
+    gravity: jnp.ndarray = None  # (3,) m/s^2, only if set
+    load_time: tuple = ()  # time-function parameters per Model.load_time_groups entry
 
 
 @dataclass(frozen=True, eq=False)
@@ -63,7 +71,33 @@ class Model:
     load_ids: dict  # name -> ("dead"|"follower"|"distributed", row)
     length_scale: float  # model extent, m (scales convergence tests)
     beam_arclength: np.ndarray  # (E, 2) arc length of the evaluation points from the beam line start
+    body_nodes: np.ndarray = field(default_factory=lambda: np.zeros(0, np.int32))  # nodes carrying rigid bodies
+    beam_inertia: str = "none"  # "none", "lumped" or "consistent"
+    has_damping: bool = False
+    has_gravity: bool = False
+    joint_groups: tuple = ()  # ((JointKind, node index array (n, 1|2), joint ids), ...)
+    load_time_groups: tuple = ()  # ((category, time-function kind, rows), ...)
     _cache: dict = field(default_factory=dict, repr=False)
+
+    @property
+    def n_multipliers(self):
+        return sum(k.n_equations * len(ids) for k, _, ids in self.joint_groups)
+
+    @property
+    def n_unknowns(self):
+        return 6 * self.n_nodes + self.n_multipliers
+
+    def joint_multiplier_offsets(self):
+        """Start index (in the unknown vector) of each joint group's multipliers."""
+        off, out = 6 * self.n_nodes, []
+        for k, _, ids in self.joint_groups:
+            out.append(off)
+            off += k.n_equations * len(ids)
+        return out
+
+    @property
+    def has_inertia(self):
+        return len(self.body_nodes) > 0 or self.beam_inertia != "none"
 
     @property
     def n_nodes(self):
@@ -75,10 +109,10 @@ class Model:
 
     @property
     def free_dofs(self):
-        """Indices (into the 6 N nodal dofs) of the unknowns not fixed by clamps."""
+        """Indices of the unknowns not fixed by clamps (node dofs, then all multipliers)."""
         fixed = np.zeros((self.n_nodes, 6), bool)
         fixed[self.clamped_nodes] = True
-        return np.flatnonzero(~fixed.ravel())
+        return np.concatenate([np.flatnonzero(~fixed.ravel()), 6 * self.n_nodes + np.arange(self.n_multipliers)])
 
     def node(self, node_id):
         """Index of a node id."""
@@ -137,19 +171,160 @@ class ModelBuilder:
         self._beams = {}
         self._clamps = []
         self._loads = {}
+        self._bodies = []
+        self._joints = {}
+        self._gravity = None
 
     # -- nodes ---------------------------------------------------------------------
-    def add_node(self, node_id, position, orientation=None):
+    def add_node(self, node_id, position, orientation=None, velocity=None, angular_velocity=None):
         """A structural node at ``position`` (m, global) with frame ``orientation`` (3x3).
 
         The columns of ``orientation`` are the node axes in the global frame (default I).
+        ``velocity`` (m/s) and ``angular_velocity`` (rad/s, global) are initial conditions
+        for dynamic analyses.  A node carries inertia only through bodies or beams with mass
+        attached to it (otherwise it is a static node, as in MBDyn).
         """
         if node_id in self._nodes:
             raise ModelError(f"node {node_id!r}: duplicate node id")
         x = _vec(position, 3, f"node {node_id!r} position")
         R = np.eye(3) if orientation is None else _rotation(orientation, f"node {node_id!r} orientation")
-        self._nodes[node_id] = (x, R)
+        v = np.zeros(3) if velocity is None else _vec(velocity, 3, f"node {node_id!r} velocity")
+        w = np.zeros(3) if angular_velocity is None else _vec(angular_velocity, 3, f"node {node_id!r} angular velocity")
+        self._nodes[node_id] = (x, R, v, w)
         return node_id
+
+    def set_initial_velocity(self, node_id, velocity=None, angular_velocity=None):
+        """Change a node's initial velocity / angular velocity (global frame)."""
+        if node_id not in self._nodes:
+            raise ModelError(f"initial velocity: unknown node {node_id!r}")
+        x, R, v, w = self._nodes[node_id]
+        if velocity is not None:
+            v = _vec(velocity, 3, f"node {node_id!r} velocity")
+        if angular_velocity is not None:
+            w = _vec(angular_velocity, 3, f"node {node_id!r} angular velocity")
+        self._nodes[node_id] = (x, R, v, w)
+
+    def set_rigid_motion_velocities(self, velocity, angular_velocity, centre=(0.0, 0.0, 0.0)):
+        """Give every node the velocity field of a rigid motion ``v + w x (x - centre)``."""
+        v0 = _vec(velocity, 3, "rigid motion velocity")
+        w0 = _vec(angular_velocity, 3, "rigid motion angular velocity")
+        c = _vec(centre, 3, "rigid motion centre")
+        for n, (x, R, _, _) in self._nodes.items():
+            self._nodes[n] = (x, R, v0 + np.cross(w0, x - c), w0.copy())
+
+    # -- inertia -------------------------------------------------------------------
+    def add_body(self, node_id, mass, centre=(0.0, 0.0, 0.0), inertia=None):
+        """Rigid body on a node: ``mass`` (kg), centre of mass ``centre`` (node frame, m),
+        ``inertia`` about the centre of mass (3x3, node frame, kg m^2; default zero: a
+        point mass)."""
+        what = f"body on node {node_id!r}"
+        if not np.isfinite(mass) or mass < 0:
+            raise ModelError(f"{what}: mass must be finite and >= 0, got {mass}")
+        c = _vec(centre, 3, f"{what} centre")
+        J = np.zeros((3, 3)) if inertia is None else np.asarray(inertia, dtype=float)
+        if J.shape != (3, 3) or not np.all(np.isfinite(J)):
+            raise ModelError(f"{what}: inertia must be a finite 3x3 matrix")
+        if np.max(np.abs(J - J.T)) > 1e-12 * max(np.abs(J).max(), 1e-300):
+            raise ModelError(f"{what}: inertia tensor is not symmetric")
+        w = np.linalg.eigvalsh(J)
+        if w.min() < -1e-14 * max(np.abs(J).max(), 1e-300):
+            raise ModelError(f"{what}: inertia tensor is not positive semi-definite (eigenvalues {w})")
+        if np.abs(J).max() > 0 and (w[0] + w[1] < w[2] * (1 - 1e-12)):
+            raise ModelError(f"{what}: inertia tensor violates the triangle inequality (eigenvalues {w})")
+        self._bodies.append((node_id, float(mass), c, J))
+
+    def add_mass(self, node_id, mass, centre=(0.0, 0.0, 0.0)):
+        """Point mass (kg) on a node, optionally offset (node frame)."""
+        self.add_body(node_id, mass, centre)
+
+    def set_gravity(self, g=(0.0, 0.0, -9.81)):
+        """Uniform gravity acceleration (m/s^2, global) acting on all inertia."""
+        self._gravity = _vec(g, 3, "gravity")
+
+    # -- joints --------------------------------------------------------------------
+    def add_joint(self, joint_id, node_a, node_b=None, *, position=None, frame=None, position_lock=(True, True, True),
+                  rotation_lock=(True, True, True), drive=None, drive_axis=2, drive_type="angle"):
+        """General ("total") joint between ``node_a`` and ``node_b`` (or the ground if None).
+
+        ``position`` (global, default node a's) and ``frame`` (3x3 joint axes, global,
+        default I) place the joint in the initial configuration.  ``position_lock`` locks
+        relative displacement components along the joint axes; ``rotation_lock`` locks
+        relative rotations about them: all three, none, or two (a revolute hinge about the
+        free axis).  ``drive``: a :mod:`~jfvbeam.timefunctions` function imposing the
+        relative rotation about ``drive_axis`` (``drive_type`` "angle", rad, or
+        "velocity", rad/s, integrated from t = 0); with all rotations locked it imposes a
+        rotation offset (e.g. blade pitch).
+        """
+        if joint_id in self._joints:
+            raise ModelError(f"joint {joint_id!r}: duplicate joint id")
+        pl = tuple(bool(x) for x in position_lock)
+        rl = tuple(bool(x) for x in rotation_lock)
+        if len(pl) != 3 or len(rl) != 3:
+            raise ModelError(f"joint {joint_id!r}: position_lock and rotation_lock need 3 flags each")
+        if sum(rl) == 3:
+            rot, axis = "all", int(drive_axis)
+        elif sum(rl) == 2:
+            rot, axis = "axis", rl.index(False)
+        elif sum(rl) == 0:
+            rot, axis = "none", int(drive_axis)
+        else:
+            raise ModelError(f"joint {joint_id!r}: locking a single relative rotation is not supported "
+                             f"(lock none, two or all three)")
+        if drive is not None:
+            from .timefunctions import TimeFunction
+
+            if not isinstance(drive, TimeFunction):
+                raise ModelError(f"joint {joint_id!r}: drive must be a jfvbeam.timefunctions function")
+            if drive_type not in ("angle", "velocity"):
+                raise ModelError(f"joint {joint_id!r}: drive_type must be 'angle' or 'velocity', got {drive_type!r}")
+            if rot == "none":
+                raise ModelError(f"joint {joint_id!r}: a drive needs a hinge axis or locked rotations")
+            if rot == "axis" and int(drive_axis) != axis:
+                raise ModelError(f"joint {joint_id!r}: drive axis {drive_axis} is not the free axis {axis}")
+            if int(drive_axis) not in (0, 1, 2):
+                raise ModelError(f"joint {joint_id!r}: drive_axis must be 0, 1 or 2")
+        if sum(pl) + sum(rl) == 0 and drive is None:
+            raise ModelError(f"joint {joint_id!r}: constrains nothing")
+        P = None if position is None else _vec(position, 3, f"joint {joint_id!r} position")
+        F = np.eye(3) if frame is None else _rotation(frame, f"joint {joint_id!r} frame")
+        self._joints[joint_id] = dict(a=node_a, b=node_b, P=P, F=F, pl=pl, rot=rot, axis=axis, drive=drive,
+                                      drive_type=drive_type if drive is not None else "")
+        return joint_id
+
+    @staticmethod
+    def _axis_frame(axis, k=2):
+        """A joint frame whose axis ``k`` is along ``axis`` (global)."""
+        a = np.asarray(axis, dtype=float)
+        a = a / np.linalg.norm(a)
+        helper = np.array([1.0, 0.0, 0.0]) if abs(a[0]) < 0.9 else np.array([0.0, 1.0, 0.0])
+        e1 = np.cross(helper, a)
+        e1 /= np.linalg.norm(e1)
+        e2 = np.cross(a, e1)
+        cols = [None, None, None]
+        cols[k], cols[(k + 1) % 3], cols[(k + 2) % 3] = a, e1, e2
+        return np.stack(cols, 1)
+
+    def add_spherical_hinge(self, joint_id, node_a, node_b=None, position=None):
+        """Relative displacement locked at a point, rotations free."""
+        return self.add_joint(joint_id, node_a, node_b, position=position, rotation_lock=(False, False, False))
+
+    def add_revolute_hinge(self, joint_id, node_a, node_b=None, position=None, axis=(0.0, 0.0, 1.0), drive=None,
+                           drive_type="angle"):
+        """Hinge about ``axis`` (global, initial configuration); optional imposed angle or
+        angular velocity ``drive`` (a time function)."""
+        a = _vec(axis, 3, f"joint {joint_id!r} axis")
+        if np.linalg.norm(a) == 0:
+            raise ModelError(f"joint {joint_id!r}: axis is zero")
+        return self.add_joint(joint_id, node_a, node_b, position=position, frame=self._axis_frame(a),
+                              rotation_lock=(True, True, False), drive=drive, drive_axis=2, drive_type=drive_type)
+
+    def add_prismatic(self, joint_id, node_a, node_b=None, position=None, axis=(0.0, 0.0, 1.0)):
+        """Relative rotations locked; relative displacement free along ``axis`` only."""
+        a = _vec(axis, 3, f"joint {joint_id!r} axis")
+        if np.linalg.norm(a) == 0:
+            raise ModelError(f"joint {joint_id!r}: axis is zero")
+        return self.add_joint(joint_id, node_a, node_b, position=position, frame=self._axis_frame(a),
+                              position_lock=(True, True, False))
 
     # -- beams ---------------------------------------------------------------------
     def add_beam(self, beam_id, nodes, section, section_II=None, offsets=None, orientation=None):
@@ -215,31 +390,43 @@ class ModelBuilder:
         self._clamps.append(node_id)
         return node_id
 
-    def add_force(self, node_id, force=(0.0, 0.0, 0.0), couple=(0.0, 0.0, 0.0), follower=False, load_id=None):
+    def add_force(self, node_id, force=(0.0, 0.0, 0.0), couple=(0.0, 0.0, 0.0), follower=False, load_id=None,
+                  time_function=None):
         """Concentrated force (N) and couple (N m) on a node.
 
         Dead loads are in the global frame; follower loads in the node frame (they
-        rotate with the node).  Returns the load id (for :meth:`Params` updates).
+        rotate with the node).  ``time_function`` (dynamics only) multiplies the load;
+        default constant 1.  Returns the load id (for :func:`set_load`).
         """
         load_id = load_id if load_id is not None else ("force", len(self._loads))
         if load_id in self._loads:
             raise ModelError(f"load {load_id!r}: duplicate load id")
         val = np.concatenate([_vec(force, 3, f"load {load_id!r} force"), _vec(couple, 3, f"load {load_id!r} couple")])
-        self._loads[load_id] = ("follower" if follower else "dead", node_id, val)
+        self._loads[load_id] = ("follower" if follower else "dead", node_id, val, time_function)
         return load_id
 
-    def add_distributed_load(self, beam_id, force=(0.0, 0.0, 0.0), couple=(0.0, 0.0, 0.0), load_id=None):
+    def add_distributed_load(self, beam_id, force=(0.0, 0.0, 0.0), couple=(0.0, 0.0, 0.0), load_id=None,
+                             time_function=None):
         """Dead distributed force (N/m) and couple (N m/m) per unit initial length on a beam."""
         load_id = load_id if load_id is not None else ("distributed", len(self._loads))
         if load_id in self._loads:
             raise ModelError(f"load {load_id!r}: duplicate load id")
         val = np.concatenate([_vec(force, 3, f"load {load_id!r} force"), _vec(couple, 3, f"load {load_id!r} couple")])
-        self._loads[load_id] = ("distributed", beam_id, val)
+        self._loads[load_id] = ("distributed", beam_id, val, time_function)
         return load_id
 
     # -- build ---------------------------------------------------------------------
-    def build(self):
-        """Validate everything and return ``(Model, Params)``."""
+    def build(self, beam_inertia="lumped"):
+        """Validate everything and return ``(Model, Params)``.
+
+        ``beam_inertia``: "lumped" or "consistent" for beams whose sections have mass
+        (ignored when none has).
+        """
+        from .elements.joints import JointData, JointKind
+        from .timefunctions import constant
+
+        if beam_inertia not in ("lumped", "consistent"):
+            raise ModelError(f"beam_inertia must be 'lumped' or 'consistent', got {beam_inertia!r}")
         if not self._nodes:
             raise ModelError("model has no nodes")
         node_ids = tuple(self._nodes)
@@ -252,10 +439,16 @@ class ModelBuilder:
 
         X = np.stack([self._nodes[n][0] for n in node_ids])
         Rn = np.stack([self._nodes[n][1] for n in node_ids])
-        scale = float(max(np.ptp(X, axis=0).max(), 1e-300))
+        V = np.stack([self._nodes[n][2] for n in node_ids])
+        W = np.stack([self._nodes[n][3] for n in node_ids])
+
+        pts = [X] + [(self._nodes[n][1] @ c + self._nodes[n][0])[None] for n, _, c, _ in self._bodies if n in index]
+        pts += [js["P"][None] for js in self._joints.values() if js["P"] is not None]
+        scale = float(np.ptp(np.concatenate(pts), axis=0).max())
+        scale = scale if scale > 0 else 1.0  # a single point: length scale 1 m
 
         beam_ids = tuple(self._beams)
-        conn, D, F, O, arclen = [], [], [], [], []
+        conn, D, F, O, arclen, Ed, masses = [], [], [], [], [], [], []
         s_line = {}
         for b in beam_ids:
             spec = self._beams[b]
@@ -284,42 +477,92 @@ class ModelBuilder:
                 o = np.stack([_align_frame(R[1], dpe[k]) for k in range(2)])
             else:
                 o = spec["orientation"]
-            # arc length of the evaluation points from xi=-1 (Gauss quadrature of |p'|)
             gx, gw = np.polynomial.legendre.leggauss(8)
             sJ = []
             for xe in XI:
                 xx = 0.5 * (xe + 1) * gx + 0.5 * (xe - 1)
                 sJ.append(0.5 * (xe + 1) * gw @ np.linalg.norm(shape_deriv(xx) @ p, axis=1))
-            xx = gx
-            Lb = gw @ np.linalg.norm(shape_deriv(xx) @ p, axis=1)
+            Lb = gw @ np.linalg.norm(shape_deriv(gx) @ p, axis=1)
             s0 = s_line.get(spec["nodes"][0], 0.0)
             s_line[spec["nodes"][2]] = s0 + Lb
             arclen.append(s0 + np.array(sJ))
             conn.append(c)
-            D.append(np.stack([s.stiffness for s in spec["sections"]]))
+            D.append(np.stack([sec.stiffness for sec in spec["sections"]]))
+            Ed.append(np.stack([sec.damping if sec.damping is not None else np.zeros((6, 6))
+                                for sec in spec["sections"]]))
+            masses.append([sec.mass for sec in spec["sections"]])
             F.append(f)
             O.append(o)
+        E = len(beam_ids)
+        has_damping = any(sec.damping is not None for b in beam_ids for sec in self._beams[b]["sections"])
+        has_beam_mass = any(m is not None and m.mass > 0 for ms in masses for m in ms)
 
         clamped = []
         for n in self._clamps:
             clamped.append(idx(n, "clamp"))
 
-        dead_n, dead_v, fol_n, fol_v, dist_b, dist_v, load_ids = [], [], [], [], [], [], {}
-        for lid, (kind, target, val) in self._loads.items():
+        # loads, grouped by time-function kind for the dynamic analyses
+        rows = {"dead": [], "follower": [], "distributed": []}
+        vals = {"dead": [], "follower": [], "distributed": []}
+        tfs = {"dead": [], "follower": [], "distributed": []}
+        load_ids = {}
+        for lid, (kind, target, val, tf) in self._loads.items():
             if kind == "distributed":
                 if target not in self._beams:
                     raise ModelError(f"load {lid!r}: unknown beam {target!r}")
-                load_ids[lid] = (kind, len(dist_b))
-                dist_b.append(beam_ids.index(target))
-                dist_v.append(val)
-            elif kind == "dead":
-                load_ids[lid] = (kind, len(dead_n))
-                dead_n.append(idx(target, f"load {lid!r}"))
-                dead_v.append(val)
+                rows[kind].append(beam_ids.index(target))
             else:
-                load_ids[lid] = (kind, len(fol_n))
-                fol_n.append(idx(target, f"load {lid!r}"))
-                fol_v.append(val)
+                rows[kind].append(idx(target, f"load {lid!r}"))
+            load_ids[lid] = (kind, len(vals[kind]))
+            vals[kind].append(val)
+            tfs[kind].append(tf if tf is not None else constant(1.0))
+        time_groups, time_params = [], []
+        for cat in ("dead", "follower", "distributed"):
+            kinds = sorted({(tf.kind, tf.params.size) for tf in tfs[cat]})
+            for kd, size in kinds:
+                r = [i for i, tf in enumerate(tfs[cat]) if (tf.kind, tf.params.size) == (kd, size)]
+                time_groups.append((cat, kd, np.array(r, dtype=np.int32)))
+                time_params.append(jnp.asarray(np.stack([tfs[cat][i].params for i in r])))
+
+        # bodies: one rigid body per node carrying any
+        from .elements.inertia import body_from_cm
+
+        body_acc = {}
+        for nid, m, c, J in self._bodies:
+            i = idx(nid, "body")
+            b = body_from_cm(m, c, J)
+            if i in body_acc:
+                a = body_acc[i]
+                b = type(b)(a.mass + b.mass, a.S + b.S, a.J + b.J)
+            body_acc[i] = b
+        body_nodes = np.array(sorted(body_acc), dtype=np.int32)
+
+        # joints grouped by kind
+        groups = {}
+        for jid, js in self._joints.items():
+            ia = idx(js["a"], f"joint {jid!r}")
+            ib = None if js["b"] is None else idx(js["b"], f"joint {jid!r}")
+            if ib == ia:
+                raise ModelError(f"joint {jid!r}: connects node {js['a']!r} to itself")
+            P = X[ia] if js["P"] is None else js["P"]
+            Fj = js["F"]
+            fa, Qa = Rn[ia].T @ (P - X[ia]), Rn[ia].T @ Fj
+            if ib is None:
+                fb, Qb = P, Fj
+            else:
+                fb, Qb = Rn[ib].T @ (P - X[ib]), Rn[ib].T @ Fj
+            drv = js["drive"]
+            kind = JointKind(ib is None, js["pl"], js["rot"], js["axis"], js["drive_type"],
+                             drv.kind if drv is not None else "")
+            dp = drv.params if drv is not None else np.zeros(1)
+            key = (kind, dp.size)
+            groups.setdefault(key, []).append((jid, ia, ib, fa, Qa, fb, Qb, dp))
+        joint_groups, joint_params = [], []
+        for (kind, _), items in groups.items():
+            nodes = np.array([[it[1]] if kind.grounded else [it[1], it[2]] for it in items], dtype=np.int32)
+            joint_groups.append((kind, nodes, tuple(it[0] for it in items)))
+            joint_params.append(JointData(*(jnp.asarray(np.stack([it[k] for it in items])) for k in range(3, 8))))
+        n_mult = sum(k.n_equations * len(ids) for k, _, ids in joint_groups)
 
         # every connected piece of structure must be held by a constraint
         parent = list(range(len(node_ids)))
@@ -330,49 +573,102 @@ class ModelBuilder:
                 i = parent[i]
             return i
 
+        held_nodes = set(clamped)
         for c in conn:
             for k in (1, 2):
                 parent[find(c[k])] = find(c[0])
+        for kind, nodes, _ in joint_groups:
+            for row in nodes:
+                if kind.grounded:
+                    held_nodes.add(int(row[0]))
+                else:
+                    parent[find(int(row[1]))] = find(int(row[0]))
         connected = np.zeros(len(node_ids), bool)
         for c in conn:
             connected[c] = True
+        for kind, nodes, _ in joint_groups:
+            connected[nodes.ravel()] = True
+        connected[list(body_acc)] = True
         for i, n in enumerate(node_ids):
             if not connected[i] and i not in clamped:
-                raise ModelError(f"node {n!r}: is not connected to any element or constraint")
-        if not clamped:
-            raise ModelError("the structure has no constraint: add a clamp (it would move freely as a rigid body)")
-        held = {find(i) for i in clamped}
-        for i, n in enumerate(node_ids):
-            if find(i) not in held:
-                raise ModelError(f"node {n!r}: belongs to a part of the structure with no constraint")
+                raise ModelError(f"node {n!r}: is not connected to any element, body or constraint")
+        free_ok = len(body_acc) > 0 or has_beam_mass  # free-flying structures are fine in dynamics
+        if not held_nodes and not free_ok:
+            raise ModelError("the structure has no constraint: add a clamp or a joint to the ground "
+                             "(it would move freely as a rigid body)")
+        if not free_ok:
+            held = {find(i) for i in held_nodes}
+            for i, n in enumerate(node_ids):
+                if find(i) not in held:
+                    raise ModelError(f"node {n!r}: belongs to a part of the structure with no constraint")
+        # over-constrained: more equations on a node set than its free dofs
+        n_free = 6 * len(node_ids) - 6 * len(clamped)
+        if n_mult > n_free:
+            raise ModelError(f"the model is over-constrained: {n_mult} joint equations for {n_free} free dofs")
+        for kind, nodes, ids in joint_groups:
+            for row, jid in zip(nodes, ids):
+                if all(int(i) in clamped for i in row):
+                    raise ModelError(f"joint {jid!r}: all its nodes are clamped (redundant constraint)")
 
-        E = len(beam_ids)
+        mass_params = None
+        if has_beam_mass:
+            from .elements.inertia import SectionMass
+
+            mm = np.zeros((E, 2))
+            cc = np.zeros((E, 2, 3))
+            JJ = np.zeros((E, 2, 3, 3))
+            for e, ms in enumerate(masses):
+                for k, m in enumerate(ms):
+                    if m is not None:
+                        mm[e, k] = m.mass
+                        cc[e, k, 1:] = m.centre
+                        JJ[e, k] = np.asarray(m.inertia, dtype=float)
+            mass_params = SectionMass(jnp.asarray(mm), jnp.asarray(cc), jnp.asarray(JJ))
+
         z66 = np.zeros((0, 6))
         model = Model(
             node_ids=node_ids,
             beam_ids=beam_ids,
             beam_nodes=np.array(conn, dtype=np.int32).reshape(E, 3),
             clamped_nodes=np.array(clamped, dtype=np.int32),
-            dead_nodes=np.array(dead_n, dtype=np.int32),
-            follower_nodes=np.array(fol_n, dtype=np.int32),
-            distributed_beams=np.array(dist_b, dtype=np.int32),
+            dead_nodes=np.array(rows["dead"], dtype=np.int32),
+            follower_nodes=np.array(rows["follower"], dtype=np.int32),
+            distributed_beams=np.array(rows["distributed"], dtype=np.int32),
             load_ids=load_ids,
             length_scale=scale,
             beam_arclength=np.array(arclen).reshape(E, 2),
+            body_nodes=body_nodes,
+            beam_inertia=beam_inertia if has_beam_mass else "none",
+            has_damping=has_damping,
+            has_gravity=self._gravity is not None,
+            joint_groups=tuple(joint_groups),
+            load_time_groups=tuple(time_groups),
         )
+        bodies = None
+        if len(body_nodes):
+            from .elements.inertia import RigidBody
+
+            bl = [body_acc[int(i)] for i in body_nodes]
+            bodies = RigidBody(*(jnp.stack([jnp.asarray(getattr(b, f)) for b in bl]) for f in ("mass", "S", "J")))
         params = Params(
-            nodes=NodeParams(jnp.asarray(X), jnp.asarray(Rn)),
+            nodes=NodeParams(jnp.asarray(X), jnp.asarray(Rn), jnp.asarray(V), jnp.asarray(W)),
             beams=BeamParams(
                 stiffness=jnp.asarray(np.array(D).reshape(E, 2, 6, 6)),
                 offset=jnp.asarray(np.array(F).reshape(E, 3, 3)),
                 orientation=jnp.asarray(np.array(O).reshape(E, 2, 3, 3)),
                 prestress=jnp.zeros((E, 2, 6)),
+                damping=jnp.asarray(np.array(Ed).reshape(E, 2, 6, 6)) if has_damping else None,
+                mass=mass_params,
             ),
             loads=LoadParams(
-                dead=jnp.asarray(np.array(dead_v).reshape(-1, 6) if dead_v else z66),
-                follower=jnp.asarray(np.array(fol_v).reshape(-1, 6) if fol_v else z66),
-                distributed=jnp.asarray(np.array(dist_v).reshape(-1, 6) if dist_v else z66),
+                dead=jnp.asarray(np.array(vals["dead"]).reshape(-1, 6) if vals["dead"] else z66),
+                follower=jnp.asarray(np.array(vals["follower"]).reshape(-1, 6) if vals["follower"] else z66),
+                distributed=jnp.asarray(np.array(vals["distributed"]).reshape(-1, 6) if vals["distributed"] else z66),
             ),
+            bodies=bodies,
+            joints=tuple(joint_params),
+            gravity=jnp.asarray(self._gravity) if self._gravity is not None else None,
+            load_time=tuple(time_params),
         )
         return model, params
 

@@ -1,0 +1,555 @@
+"""Dynamic analysis: implicit time integration of the multibody DAE in one jitted scan.
+
+Per step the Newton unknowns are the nodal ``(u, g)`` increments and the joint
+multipliers; the integrator (:mod:`jfvbeam.integrators`) turns them into velocities and
+accelerations, and every element kernel (beams, viscoelastic beams, bodies, consistent
+beam inertia, follower loads, joints) is differentiated with ``jax.jacfwd``.  The time
+loop is a ``lax.scan`` over output intervals of ``save_every`` steps; each step is a
+``lax.while_loop`` that halves the step after a Newton failure (variable-step
+coefficients for the two-step method) and gives up with a status after ``max_cuts``
+halvings.  Nothing is recompiled when parameters, the time step, ``rho_inf`` or load and
+drive histories change (only their *kinds* and the model topology are static).
+
+Initial conditions: positions, orientations, velocities and angular velocities come from
+the model; accelerations and multipliers are made consistent with them by solving the
+dynamic equilibrium together with the acceleration-level constraints (least squares, so
+massless "static" nodes get zero acceleration).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import NamedTuple
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from .. import assembly, integrators, timefunctions
+from ..elements import beam3, inertia, joints, loads
+from ..errors import SolverError, Status
+from ..model import LoadParams, Model, Params
+from ..newton import NewtonOptions, dof_weights, equilibrate, newton
+from ..rotations import rotation_delta_from_g
+from ..state import State, initial_state
+
+__all__ = ["simulate", "Simulation"]
+
+
+# ----------------------------------------------------------------------------------------
+# model-derived traced data
+# ----------------------------------------------------------------------------------------
+def inertia_nodes(model: Model):
+    """Static list of nodes that carry a rigid body (user bodies and lumped beam chunks)."""
+    s = set(int(i) for i in model.body_nodes)
+    if model.beam_inertia == "lumped":
+        s |= set(int(i) for i in model.beam_nodes.ravel())
+    return np.array(sorted(s), dtype=np.int32)
+
+
+def volume_masses(params: Params, model: Model):
+    c = model.beam_nodes
+    m = params.beams.mass
+    return jax.vmap(inertia.volume_mass)(params.nodes.position[c], params.nodes.orientation[c], params.beams.offset,
+                                         params.beams.orientation, m.mass, m.centre, m.inertia)
+
+
+def node_bodies(model: Model, params: Params):
+    """RigidBody arrays over :func:`inertia_nodes` (user bodies + lumped beam inertia)."""
+    nodes = inertia_nodes(model)
+    N = model.n_nodes
+    mass, S, J = jnp.zeros(N), jnp.zeros((N, 3)), jnp.zeros((N, 3, 3))
+    if len(model.body_nodes):
+        b = params.bodies
+        mass = mass.at[model.body_nodes].add(b.mass)
+        S = S.at[model.body_nodes].add(b.S)
+        J = J.at[model.body_nodes].add(b.J)
+    if model.beam_inertia == "lumped":
+        lb = jax.vmap(inertia.lumped_bodies)(volume_masses(params, model))
+        c = model.beam_nodes
+        mass = mass.at[c].add(lb.mass)
+        S = S.at[c].add(lb.S)
+        J = J.at[c].add(lb.J)
+    return nodes, inertia.RigidBody(mass[nodes], S[nodes], J[nodes])
+
+
+def load_amplitudes(model: Model, params: Params, t):
+    """Applied load values at time ``t`` (LoadParams), time functions applied."""
+    amp = {k: jnp.ones(getattr(params.loads, k).shape[0]) for k in ("dead", "follower", "distributed")}
+    for (cat, kind, rows), p in zip(model.load_time_groups, params.load_time):
+        vals = jax.vmap(lambda pp: timefunctions.evaluate(kind, pp, t))(p)
+        amp[cat] = amp[cat].at[rows].set(vals)
+    return LoadParams(*(getattr(params.loads, k) * amp[k][:, None] for k in ("dead", "follower", "distributed")))
+
+
+# ----------------------------------------------------------------------------------------
+# terms: kernels of the step ("step" mode) and of the initial accelerations ("accel")
+# ----------------------------------------------------------------------------------------
+class _Ctx(NamedTuple):
+    mode: str  # "step" or "accel"
+    kind: str  # integrator
+    c: object  # integrators.Coefficients
+    t: jnp.ndarray  # time at which equations hold
+
+
+def _local(ctx: _Ctx, z, kd):
+    """(configuration q (k, 6), Kinematics (k, ...)) of k nodes from local unknowns ``z``."""
+    if ctx.mode == "step":
+        x_ref, R_ref, hs = kd
+        kin = jax.vmap(lambda q, xr, Rr, h: integrators.kinematics(ctx.kind, q, xr, Rr, h, ctx.c))(z, x_ref, R_ref, hs)
+        return z, kin
+    x0, R0, v0, w0 = kd
+    return jnp.zeros_like(z), integrators.Kinematics(x0, R0, v0, w0, z[:, :3], z[:, 3:], w0)
+
+
+def _kin_data(ctx: _Ctx, st: State, hist, conn):
+    if ctx.mode == "step":
+        return st.x[conn], st.R[conn], jax.tree_util.tree_map(lambda a: a[conn], hist)
+    return st.x[conn], st.R[conn], hist.v[conn], hist.w[conn]
+
+
+def _node_dyn_term(ctx, conn, fn, data, st, hist, with_aux=False):
+    """Term over nodes ``conn`` whose kernel ``fn(q, kin, data)`` needs the kinematics."""
+    k = conn.shape[1]
+
+    def kernel(z, d):
+        dd, kd = d
+        q, kin = _local(ctx, z.reshape(k, 6), kd)
+        out = fn(q, kin, dd)
+        out, aux = out if with_aux else (out, None)
+        return out.reshape(-1), aux
+
+    return assembly.Term(assembly.node_dofs(conn), kernel, (data, _kin_data(ctx, st, hist, conn)))
+
+
+def _joint_terms(ctx: _Ctx, model: Model, params: Params, st: State, hist):
+    terms = []
+    for (kind, nodes, ids), d, off in zip(model.joint_groups, params.joints, model.joint_multiplier_offsets()):
+        nn, ne = kind.n_nodes, kind.n_equations
+        n = len(ids)
+        ref_nodes = nodes if nn == 2 else np.concatenate([nodes, nodes], 1)
+        x_ref, R_ref = st.x[ref_nodes], st.R[ref_nodes]
+        idx = np.concatenate([assembly.node_dofs(nodes), off + ne * np.arange(n)[:, None] + np.arange(ne)], 1)
+        if ctx.mode == "step":
+            kernel = joints.make_kernel(kind, ctx.t)
+            terms.append(assembly.Term(idx, kernel, (x_ref, R_ref, d)))
+        else:
+            terms.append(assembly.Term(idx, _joint_accel_kernel(kind, ctx.t),
+                                       (x_ref, R_ref, d, hist.v[ref_nodes], hist.w[ref_nodes])))
+    return terms
+
+
+def _joint_accel_kernel(kind, t0):
+    """Joint rows at t0: forces ``B^T lambda`` and the acceleration-level constraint."""
+    nn = kind.n_nodes
+    base = joints.make_kernel(kind, t0)
+
+    def kernel(z, data):
+        x_ref, R_ref, d, v, w = data
+        acc, lam = z[: 6 * nn], z[6 * nn :]
+        forces = base(jnp.concatenate([jnp.zeros(6 * nn), lam]), (x_ref, R_ref, d))[0][: 6 * nn]
+        a = jnp.concatenate([acc, jnp.zeros(12 - 6 * nn)]).reshape(2, 6)
+
+        def phi(s):
+            x = x_ref + v * s + 0.5 * a[:, :3] * s * s
+            R = R_ref + jax.vmap(rotation_delta_from_g)(w * s + 0.5 * a[:, 3:] * s * s) @ R_ref
+            return joints.constraint(kind, x[0], R[0], x[1], R[1], d, t0 + s)
+
+        d1 = lambda s: jax.jvp(phi, (s,), (jnp.ones(()),))[1]
+        phidd = jax.jvp(d1, (jnp.zeros(()),), (jnp.ones(()),))[1]
+        return jnp.concatenate([forces, phidd]), None
+
+    return kernel
+
+
+def _terms(ctx: _Ctx, model: Model, params: Params, st: State, hist, lp: LoadParams, grav):
+    terms = []
+    if model.n_beams:
+        bd = assembly.beam_data(model, params, st)
+        if model.has_damping:
+            def visc(q, kin, d):
+                bdd, E = d
+                q_dot = jnp.concatenate([kin.v, kin.g_dot], -1)
+                return beam3.viscoelastic_residual(q, q_dot, bdd, E)
+
+            terms.append(_node_dyn_term(ctx, model.beam_nodes, visc, (bd, params.beams.damping), st, hist, True))
+        else:
+            if ctx.mode == "step":
+                terms.append(assembly.node_term(model.beam_nodes, beam3.residual, bd, with_aux=True))
+            else:  # configuration fixed: elastic forces do not depend on the accelerations
+                terms.append(_node_dyn_term(ctx, model.beam_nodes, lambda q, kin, d: beam3.residual(q, d), bd, st,
+                                            hist, True))
+    nodes, bodies = node_bodies(model, params)
+    if len(nodes):
+        terms.append(_node_dyn_term(ctx, nodes[:, None], lambda q, kin, b: inertia.body_forces(
+            jax.tree_util.tree_map(lambda a: a[0], kin), b, grav)[None, :], bodies, st, hist))
+    if model.beam_inertia == "consistent":
+        vm = volume_masses(params, model)
+        terms.append(_node_dyn_term(ctx, model.beam_nodes, lambda q, kin, d: inertia.consistent_forces(
+            kin, d[0], d[1], grav), (params.beams.offset, vm), st, hist))
+    if ctx.mode == "step":
+        terms += assembly.load_terms(model, params, st, lp)
+    else:
+        for t in assembly.load_terms(model, params, st, lp):  # loads at the initial configuration
+            k = t.idx.shape[1] // 6
+            terms.append(assembly.Term(t.idx, lambda z, d, ker=t.kernel: ker(jnp.zeros_like(z), d), t.data))
+    terms += _joint_terms(ctx, model, params, st, hist)
+    return terms
+
+
+# ----------------------------------------------------------------------------------------
+# the time loop
+# ----------------------------------------------------------------------------------------
+class _Carry(NamedTuple):
+    st: State
+    hist: integrators.History
+    z: jnp.ndarray  # last converged unknowns (multipliers in the tail)
+    t: jnp.ndarray
+    h_prev: jnp.ndarray
+    first: jnp.ndarray
+    status: jnp.ndarray
+    iters: jnp.ndarray
+    steps: jnp.ndarray
+    cuts: jnp.ndarray
+    resnorm: jnp.ndarray
+    theta: jnp.ndarray  # outputs of the last converged step
+    theta_local: jnp.ndarray
+    reactions: jnp.ndarray
+    violation: jnp.ndarray
+
+
+class Outputs(NamedTuple):
+    t: jnp.ndarray
+    x: jnp.ndarray
+    R: jnp.ndarray
+    v: jnp.ndarray
+    w: jnp.ndarray
+    theta: jnp.ndarray  # (E, 2, 6) global
+    theta_local: jnp.ndarray
+    reactions: jnp.ndarray  # (n_joints, 6) on node a, global
+    kinetic: jnp.ndarray
+    strain: jnp.ndarray
+    potential: jnp.ndarray
+    violation: jnp.ndarray
+    iterations: jnp.ndarray
+
+
+def _energy(model, params, st, kin_all, sec_psi, bodies_data, grav):
+    nodes, bodies = bodies_data
+    ke = jnp.zeros(())
+    pe = jnp.zeros(())
+    take = lambda idx: jax.tree_util.tree_map(lambda a: a[idx], kin_all)
+    if len(nodes):
+        kn = take(nodes)
+        ke = ke + jnp.sum(jax.vmap(inertia.body_kinetic_energy)(kn, bodies))
+        if grav is not None:
+            cm = bodies.mass[:, None] * kn.x + jnp.einsum("nij,nj->ni", kn.R, bodies.S)
+            pe = pe - jnp.sum(cm @ grav)
+    if model.beam_inertia == "consistent":
+        vm = volume_masses(params, model)
+        kb = take(model.beam_nodes)
+        ke = ke + jnp.sum(jax.vmap(inertia.consistent_kinetic_energy)(kb, params.beams.offset, vm))
+        if grav is not None:
+            def pot(kin, off, v):
+                p = jnp.einsum("vqk,ki->vqi", jnp.asarray(loads.QUAD_N), kin.x + jnp.einsum("kij,kj->ki", kin.R, off))
+                cg = jnp.einsum("vij,vqj->vqi", kin.R, v.c_node)
+                return -jnp.sum(v.w_mass[..., None] * (p + cg) @ grav)
+            pe = pe + jnp.sum(jax.vmap(pot)(kb, params.beams.offset, vm))
+    se = jnp.zeros(())
+    if model.n_beams:
+        c = model.beam_nodes
+        ds = jax.vmap(beam3.ds_dxi)(params.nodes.position[c], params.nodes.orientation[c], params.beams.offset)
+        se = jnp.sum(jax.vmap(beam3.strain_energy)(sec_psi, params.beams.stiffness, ds))
+    return ke, se, pe
+
+
+def _build_run(model: Model, kind: str, opts: NewtonOptions, save_every: int, n_out: int, max_cuts: int,
+               progress: bool):
+    free = model.free_dofs
+    N, nm = model.n_nodes, model.n_multipliers
+    nz = model.n_unknowns
+    L = model.length_scale
+    njoints = sum(len(ids) for _, _, ids in model.joint_groups)
+
+    def grav_of(params):
+        return params.gravity if model.has_gravity else jnp.zeros(3)
+
+    def equations(params, st, hist, c, t):
+        ctx = _Ctx("step", kind, c, t)
+        lp = load_amplitudes(model, params, t)
+        terms = _terms(ctx, model, params, st, hist, lp, grav_of(params))
+        dead = assembly.dead_load_vector(model, lp, nz)
+        return terms, dead
+
+    def rj_of(terms, dead):
+        def rj(z):
+            r, J, _ = assembly.residual_and_jacobian(terms, z)
+            return r + dead, J
+
+        def r_only(z):
+            return assembly.residual(terms, z)[0] + dead
+
+        return rj, r_only
+
+    def post(params, st, hist, c, t, z):
+        """Kinematics, section report, joint reactions and violation of converged ``z``."""
+        terms, _ = equations(params, st, hist, c, t)
+        _, auxs = assembly.residual(terms[:1], z) if model.n_beams else (None, [None])
+        q = z[: 6 * N].reshape(N, 6)
+        kin = jax.vmap(lambda qq, xr, Rr, h: integrators.kinematics(kind, qq, xr, Rr, h, c))(q, st.x, st.R, hist)
+        sec = auxs[0]
+        reac, viol = [], [jnp.zeros(())]
+        nj = len(model.joint_groups)
+        for (jk, _, _), tm in zip(model.joint_groups, terms[len(terms) - nj:] if nj else []):
+            out, _ = jax.vmap(tm.kernel)(z[tm.idx], tm.data)
+            reac.append(out[:, :6])
+            viol.append(jnp.max(jnp.abs(out[:, 6 * jk.n_nodes:])))
+        reac = jnp.concatenate(reac, 0) if reac else jnp.zeros((0, 6))
+        return q, kin, sec, reac, jnp.max(jnp.stack(viol))
+
+    def step(params, carry: _Carry, h, rho, t_stop):
+        """Advance by at most ``h`` (cut on failure) until ``t_stop``."""
+
+        def cond(s):
+            cr, h_try = s
+            return (t_stop - cr.t > 1e-6 * h) & (cr.status == Status.SUCCESS)
+
+        def body(s):
+            cr, h_try = s
+            remaining = t_stop - cr.t
+            last = h_try >= remaining * (1.0 - 1e-6)  # absorb round-off remainders into this step
+            hh = jnp.where(last, remaining, h_try)
+            c = integrators.coefficients(kind, rho, hh, cr.h_prev, cr.first)
+            t_new = jnp.where(last, t_stop, cr.t + hh)
+            terms, dead = equations(params, cr.st, cr.hist, c, t_new)
+            rj, r_only = rj_of(terms, dead)
+            # predictor: Taylor expansion of the motion, multipliers from the last step
+            hs = cr.hist
+            z0 = jnp.concatenate([jnp.concatenate([hh * hs.v + 0.5 * hh * hh * hs.a,
+                                                   hh * hs.w + 0.5 * hh * hh * hs.wd], -1).reshape(-1),
+                                  cr.z[6 * N:]])
+            z0 = jnp.zeros(nz).at[free].set(z0[free])
+            fs = jnp.maximum(force_scale_dyn(params, t_new), 1e-12)
+            wr, wq = dof_weights(N, fs, L, nm)
+            res = newton(rj, z0, free, wr, wq, opts, r_only)
+            ok = res.status == Status.SUCCESS
+            q, kin, sec, reac, viol = post(params, cr.st, cr.hist, c, t_new, res.q)
+            new_st = State(
+                x=cr.st.x + q[:, :3],
+                R=cr.st.R + jax.vmap(rotation_delta_from_g)(q[:, 3:]) @ cr.st.R,
+                sec_R=sec.R if sec is not None else cr.st.sec_R,
+                sec_eps=sec.psi[..., :3] if sec is not None else cr.st.sec_eps,
+                sec_kap=sec.psi[..., 3:] if sec is not None else cr.st.sec_kap,
+                loads=cr.st.loads,
+            )
+            new_hist = integrators.advance_history(kind, q, cr.hist, kin, c)
+            new = _Carry(new_st, new_hist, res.q, t_new, hh, jnp.bool_(False), cr.status,
+                         cr.iters + res.iterations, cr.steps + 1, cr.cuts, res.residual_norm,
+                         sec.theta if sec is not None else cr.theta,
+                         sec.theta_local if sec is not None else cr.theta_local, reac, viol)
+            failed = cr._replace(iters=cr.iters + res.iterations, cuts=cr.cuts + 1, resnorm=res.residual_norm)
+            cr2 = jax.tree_util.tree_map(lambda a, b: jnp.where(ok, a, b), new, failed)
+            h_next = jnp.where(ok, jnp.minimum(2.0 * h_try, h), 0.5 * h_try)
+            give_up = (~ok) & (h_next < h * 0.5**max_cuts)
+            cr2 = cr2._replace(status=jnp.where(give_up, res.status, cr2.status).astype(jnp.int32))
+            return cr2, h_next
+
+        carry, _ = jax.lax.while_loop(cond, body, (carry, h))
+        return carry
+
+    def force_scale_dyn(params, t):
+        lp = load_amplitudes(model, params, t)
+        parts = [jnp.zeros(())]
+        for a in lp:
+            if a.shape[0]:
+                parts += [jnp.max(jnp.abs(a[:, :3])), jnp.max(jnp.abs(a[:, 3:])) / L]
+        if model.has_inertia:
+            # inertia forces of a unit-g acceleration as a floor
+            _, b = node_bodies(model, params)
+            tot = jnp.sum(b.mass) if b.mass.shape[0] else 0.0
+            if model.beam_inertia == "consistent":
+                tot = tot + jnp.sum(volume_masses(params, model).w_mass)
+            parts.append(9.81 * tot)
+        return jnp.max(jnp.stack(parts))
+
+    def record(params, carry: _Carry, its):
+        st, hist = carry.st, carry.hist
+        kin = integrators.Kinematics(st.x, st.R, hist.v, hist.w, hist.a, hist.wd, hist.w)
+        psi = jnp.concatenate([st.sec_eps, st.sec_kap], -1)
+        ke, se, pe = _energy(model, params, st, kin, psi, node_bodies(model, params),
+                             grav_of(params) if model.has_gravity else None)
+        return Outputs(carry.t, st.x, st.R, hist.v, hist.w, carry.theta, carry.theta_local, carry.reactions,
+                       ke, se, pe, carry.violation, its)
+
+    def run(params, carry0: _Carry, h, rho):
+        def chunk(carry, k):
+            it0 = carry.iters
+            t_stop = carry0.t + (k + 1) * save_every * h
+
+            def one(i, cr):
+                return step(params, cr, h, rho, jnp.minimum(carry0.t + (k * save_every + i + 1) * h, t_stop))
+
+            carry = jax.lax.fori_loop(0, save_every, one, carry)
+            if progress:
+                jax.debug.callback(_progress, k + 1, n_out, carry.t, carry.status)
+            return carry, record(params, carry, carry.iters - it0)
+
+        carry, outs = jax.lax.scan(chunk, carry0, jnp.arange(n_out))
+        return carry, outs
+
+    return run
+
+
+def _progress(k, n, t, status):
+    import sys
+
+    k, n = int(k), int(n)
+    if k == n or k % max(1, n // 50) == 0:
+        bar = "#" * int(40 * k / n)
+        sys.stderr.write(f"\r[{bar:<40}] {100 * k / n:5.1f}%  t = {float(t):.4g} s")
+        if k == n or int(status):
+            sys.stderr.write("\n")
+        sys.stderr.flush()
+
+
+# ----------------------------------------------------------------------------------------
+# initial conditions
+# ----------------------------------------------------------------------------------------
+def _initial(model: Model, kind: str, params: Params):
+    """Consistent initial accelerations and multipliers (least squares over free dofs)."""
+    N, nz = model.n_nodes, model.n_unknowns
+    st = initial_state(params)
+    v0 = params.nodes.velocity
+    w0 = params.nodes.angular_velocity
+    zero_hist = integrators.initial_history(v0, w0, jnp.zeros_like(v0), jnp.zeros_like(v0))
+    c = integrators.coefficients(kind, 0.5, 1.0, 1.0, True)
+    ctx = _Ctx("accel", kind, c, jnp.zeros(()))
+    lp = load_amplitudes(model, params, jnp.zeros(()))
+    grav = params.gravity if model.has_gravity else jnp.zeros(3)
+    terms = _terms(ctx, model, params, st, zero_hist, lp, grav)
+    dead = assembly.dead_load_vector(model, lp, nz)
+    y0 = jnp.zeros(nz)
+    r, J, _ = assembly.residual_and_jacobian(terms, y0)
+    r = r + dead
+    free = model.free_dofs
+    A = J[jnp.ix_(free, free)]
+    dr, dc = equilibrate(A)
+    sol = jnp.linalg.lstsq(A * dr[:, None] * dc[None, :], -dr * r[free], rcond=1e-12)[0] * dc
+    y = jnp.zeros(nz).at[free].set(sol)
+    acc = y[: 6 * N].reshape(N, 6)
+    hist = integrators.initial_history(v0, w0, acc[:, :3], acc[:, 3:])
+    z = jnp.zeros(nz).at[6 * N:].set(y[6 * N:])
+    return st, hist, z
+
+
+# ----------------------------------------------------------------------------------------
+# public entry point
+# ----------------------------------------------------------------------------------------
+@dataclass(frozen=True)
+class Simulation:
+    """Time histories of a dynamic analysis (numpy arrays, first axis = output time).
+
+    ``position`` (T, N, 3), ``rotation`` (T, N, 3, 3), ``velocity``, ``angular_velocity``
+    (global frame); ``section_force`` / ``section_moment`` (T, E, 2, 3) global and
+    ``section_force_local`` / ``section_moment_local`` in the section frames;
+    ``reactions`` (T, n_joints, 6): force and moment each joint exerts on its node a;
+    ``kinetic_energy``, ``strain_energy``, ``potential_energy`` (J); ``violation``: largest
+    constraint residual; ``iterations``: Newton iterations per output interval.
+    """
+
+    model: Model
+    time: np.ndarray
+    position: np.ndarray
+    rotation: np.ndarray
+    velocity: np.ndarray
+    angular_velocity: np.ndarray
+    section_force: np.ndarray
+    section_moment: np.ndarray
+    section_force_local: np.ndarray
+    section_moment_local: np.ndarray
+    reactions: np.ndarray
+    kinetic_energy: np.ndarray
+    strain_energy: np.ndarray
+    potential_energy: np.ndarray
+    violation: np.ndarray
+    iterations: np.ndarray
+    status: Status
+    steps: int
+    cuts: int
+    joint_ids: tuple
+
+    def node(self, node_id):
+        """(position (T, 3), rotation (T, 3, 3)) history of one node."""
+        i = self.model.node(node_id)
+        return self.position[:, i], self.rotation[:, i]
+
+    def reaction(self, joint_id):
+        return self.reactions[:, self.joint_ids.index(joint_id)]
+
+    @property
+    def total_energy(self):
+        return self.kinetic_energy + self.strain_energy + self.potential_energy
+
+
+def simulate(model: Model, params: Params, t_end: float, dt: float, *, integrator: str = "ms", rho_inf: float = 0.6,
+             save_every: int = 1, max_cuts: int = 6, newton_options: NewtonOptions = NewtonOptions(xtol=1e-10, max_iter=25),
+             progress: bool = False, raise_on_failure: bool = True) -> Simulation:
+    """Integrate the model from its initial state to ``t_end`` (s) with step ``dt`` (s).
+
+    ``integrator``: "ms" (MBDyn's two-step method, default), "galpha" (generalised-alpha,
+    Arnold-Bruls), "trapezoidal" or "euler"; ``rho_inf`` in [0, 1] the asymptotic spectral
+    radius (ms, galpha).  Outputs every ``save_every`` steps.  On a Newton failure the
+    step is halved up to ``max_cuts`` times; then :class:`SolverError` states the time and
+    step (or, with ``raise_on_failure=False``, the partial history is returned).
+    """
+    if integrator not in integrators.KINDS:
+        raise ValueError(f"integrator must be one of {integrators.KINDS}, got {integrator!r}")
+    if not (np.isfinite(dt) and dt > 0):
+        raise ValueError(f"time step dt must be > 0, got {dt}")
+    if not (np.isfinite(rho_inf) and 0.0 <= rho_inf <= 1.0):
+        raise ValueError(f"rho_inf must be in [0, 1], got {rho_inf}")
+    if not (np.isfinite(t_end) and t_end > 0):
+        raise ValueError(f"t_end must be > 0, got {t_end}")
+    if int(save_every) < 1:
+        raise ValueError(f"save_every must be >= 1, got {save_every}")
+    n_steps = int(round(t_end / dt))
+    if abs(n_steps * dt - t_end) > 1e-9 * t_end:
+        raise ValueError(f"t_end = {t_end} is not a whole number of steps dt = {dt}")
+    n_out = -(-n_steps // int(save_every))
+    key = ("dynamic", integrator, newton_options, int(save_every), n_out, int(max_cuts), bool(progress))
+    fns = model._cache.get(key)
+    if fns is None:
+        run = _build_run(model, integrator, newton_options, int(save_every), n_out, int(max_cuts), bool(progress))
+
+        def go(params, h, rho):
+            st, hist, z = _initial(model, integrator, params)
+            E = model.n_beams
+            nj = sum(len(ids) for _, _, ids in model.joint_groups)
+            carry0 = _Carry(st, hist, z, jnp.zeros(()), h, jnp.bool_(True), jnp.int32(0), jnp.int32(0),
+                            jnp.int32(0), jnp.int32(0), jnp.zeros(()), jnp.zeros((E, 2, 6)), jnp.zeros((E, 2, 6)),
+                            jnp.zeros((nj, 6)), jnp.zeros(()))
+            return run(params, carry0, h, rho)
+
+        fns = model._cache[key] = jax.jit(go)
+    carry, outs = fns(params, jnp.float64(dt), jnp.float64(rho_inf))
+    status = Status(int(carry.status))
+    if status != Status.SUCCESS and raise_on_failure:
+        raise SolverError(
+            f"dynamic analysis failed at t = {float(carry.t):.6g} s after {int(carry.steps)} steps "
+            f"(step cut {int(max_cuts)} times from dt = {dt:g} s): {status.describe()}; "
+            f"largest scaled residual {float(carry.resnorm):.3e}"
+        )
+    o = jax.tree_util.tree_map(np.asarray, outs)
+    th, tl = o.theta, o.theta_local
+    jids = tuple(j for _, _, ids in model.joint_groups for j in ids)
+    keep = slice(None)
+    if status != Status.SUCCESS:
+        keep = o.t <= float(carry.t) + 1e-12
+    return Simulation(
+        model=model, time=o.t[keep], position=o.x[keep], rotation=o.R[keep], velocity=o.v[keep],
+        angular_velocity=o.w[keep], section_force=th[keep][..., :3], section_moment=th[keep][..., 3:],
+        section_force_local=tl[keep][..., :3], section_moment_local=tl[keep][..., 3:], reactions=o.reactions[keep],
+        kinetic_energy=o.kinetic[keep], strain_energy=o.strain[keep], potential_energy=o.potential[keep],
+        violation=o.violation[keep], iterations=o.iterations[keep], status=status, steps=int(carry.steps),
+        cuts=int(carry.cuts), joint_ids=jids,
+    )
