@@ -48,6 +48,8 @@ def advance(state: State, q, sections, loads: LoadParams) -> State:
     """
     g = q[:, 3:]
     R = state.R + rotation_delta_from_g(g) @ state.R
+    if sections is None:  # no beams
+        return state._replace(x=state.x + q[:, :3], R=R, loads=loads)
     return State(
         x=state.x + q[:, :3],
         R=R,

@@ -47,14 +47,13 @@ def _matrices(model: Model):
     def run(params: Params):
         _, _, sec = lin(params)
         st = initial_state(params)
-        q0 = jnp.zeros((model.n_nodes, 6))
-        z0 = q0.reshape(-1)
+        z0 = jnp.zeros(model.n_unknowns)
         _, K0, _ = assembly.residual_and_jacobian(_terms(model, params, st, params.loads, with_loads=False), z0)
         _, Kp, _ = assembly.residual_and_jacobian(
             _terms(model, params, st, params.loads, prestress=params.beams.prestress + sec.theta_local,
                    with_loads=False), z0)
         Ks = Kp - K0
-        lt = _terms(model, params, st, params.loads, with_beams=False)
+        lt = _terms(model, params, st, params.loads, with_beams=False, with_joints=False)
         if lt:
             _, KL, _ = assembly.residual_and_jacobian(lt, z0)
             Ks = Ks + KL
@@ -80,7 +79,8 @@ def solve_buckling(model: Model, params: Params, n_modes: int | None = None) -> 
     lam, V = lam[order], V[:, order]
     if n_modes is not None:
         lam, V = lam[:n_modes], V[:, :n_modes]
-    modes = np.zeros((lam.size, 6 * model.n_nodes))
+    modes = np.zeros((lam.size, model.n_unknowns))
     modes[:, free] = V.T
+    modes = modes[:, : 6 * model.n_nodes]
     modes /= np.max(np.abs(modes), axis=1, keepdims=True)
     return BucklingResult(lam, modes.reshape(lam.size, model.n_nodes, 6), model.node_ids)

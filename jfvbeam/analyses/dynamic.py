@@ -98,11 +98,18 @@ def _local(ctx: _Ctx, z, kd):
         x_ref, R_ref, hs = kd
         kin = jax.vmap(lambda q, xr, Rr, h: integrators.kinematics(ctx.kind, q, xr, Rr, h, ctx.c))(z, x_ref, R_ref, hs)
         return z, kin
+    if ctx.mode == "static":  # configuration only: no motion
+        x_ref, R_ref = kd[0], kd[1]
+        zero = jnp.zeros_like(z[:, :3])
+        R = R_ref + jax.vmap(rotation_delta_from_g)(z[:, 3:]) @ R_ref
+        return z, integrators.Kinematics(x_ref + z[:, :3], R, zero, zero, zero, zero, zero)
     x0, R0, v0, w0 = kd
     return jnp.zeros_like(z), integrators.Kinematics(x0, R0, v0, w0, z[:, :3], z[:, 3:], w0)
 
 
 def _kin_data(ctx: _Ctx, st: State, hist, conn):
+    if ctx.mode == "static":
+        return st.x[conn], st.R[conn]
     if ctx.mode == "step":
         return st.x[conn], st.R[conn], jax.tree_util.tree_map(lambda a: a[conn], hist)
     return st.x[conn], st.R[conn], hist.v[conn], hist.w[conn]
@@ -130,7 +137,7 @@ def _joint_terms(ctx: _Ctx, model: Model, params: Params, st: State, hist):
         ref_nodes = nodes if nn == 2 else np.concatenate([nodes, nodes], 1)
         x_ref, R_ref = st.x[ref_nodes], st.R[ref_nodes]
         idx = np.concatenate([assembly.node_dofs(nodes), off + ne * np.arange(n)[:, None] + np.arange(ne)], 1)
-        if ctx.mode == "step":
+        if ctx.mode in ("step", "static"):
             kernel = joints.make_kernel(kind, ctx.t)
             terms.append(assembly.Term(idx, kernel, (x_ref, R_ref, d)))
         else:
@@ -160,6 +167,25 @@ def _joint_accel_kernel(kind, t0):
         return jnp.concatenate([forces, phidd]), None
 
     return kernel
+
+
+def static_terms(model: Model, params: Params, st: State, with_joints=True, with_gravity=True):
+    """Joint and gravity terms of a static analysis (no inertia: zero accelerations)."""
+    ctx = _Ctx("static", "ms", None, jnp.zeros(()))
+    terms = []
+    if with_gravity and model.has_gravity and model.has_inertia:
+        grav = params.gravity
+        nodes, bodies = node_bodies(model, params)
+        if len(nodes):
+            terms.append(_node_dyn_term(ctx, nodes[:, None], lambda q, kin, b: inertia.body_forces(
+                jax.tree_util.tree_map(lambda a: a[0], kin), b, grav)[None, :], bodies, st, None))
+        if model.beam_inertia == "consistent":
+            vm = volume_masses(params, model)
+            terms.append(_node_dyn_term(ctx, model.beam_nodes, lambda q, kin, d: inertia.consistent_forces(
+                kin, d[0], d[1], grav), (params.beams.offset, vm), st, None))
+    if with_joints:
+        terms += _joint_terms(ctx, model, params, st, None)
+    return terms
 
 
 def _terms(ctx: _Ctx, model: Model, params: Params, st: State, hist, lp: LoadParams, grav):

@@ -21,7 +21,7 @@ import numpy as np
 from .. import assembly
 from ..errors import SolverError, Status
 from ..model import LoadParams, Model, Params
-from ..newton import NewtonOptions, dof_weights, newton
+from ..newton import NewtonOptions, dof_weights, newton, solve_equilibrated
 from ..results import StaticSolution, relative_rotation_vectors, section_forces
 from ..rotations import rotation_from_g
 from ..state import State, advance, initial_state
@@ -40,33 +40,42 @@ def force_scale(model: Model, lp: LoadParams):
     return jnp.max(jnp.stack(parts))
 
 
-def _terms(model, params, state, lp, prestress=None, with_beams=True, with_loads=True):
+def _terms(model, params, state, lp, prestress=None, with_beams=True, with_loads=True, with_joints=True):
+    """Terms of the static residual: beams, motion-dependent loads, gravity and joints."""
+    from .dynamic import static_terms
+
     terms = []
     if with_beams and model.n_beams:
         terms.append(assembly.beam_term(model, params, state, prestress))
     if with_loads:
         terms += assembly.load_terms(model, params, state, lp)
+    terms += static_terms(model, params, state, with_joints=with_joints, with_gravity=with_loads)
     return terms
 
 
 def _rj(model, params, state, lp):
     terms = _terms(model, params, state, lp)
-    dead = assembly.dead_load_vector(model, lp)
+    dead = assembly.dead_load_vector(model, lp, model.n_unknowns)
 
-    def rj(q):
-        r, J, _ = assembly.residual_and_jacobian(terms, q.reshape(-1))
+    def rj(z):
+        r, J, _ = assembly.residual_and_jacobian(terms, z)
         return r + dead, J
 
     return rj
 
 
-def evaluate(model: Model, params: Params, state: State, q=None):
-    """Residual (N, 6) and beam section report at ``state + q`` under ``state.loads``."""
-    q = jnp.zeros((model.n_nodes, 6)) if q is None else q
+def evaluate(model: Model, params: Params, state: State, z=None):
+    """Node residual (N, 6), beam section report and full residual at ``state + z``.
+
+    ``z``: the unknown vector (node increments, then joint multipliers); default zero.
+    """
+    z = jnp.zeros(model.n_unknowns) if z is None else jnp.asarray(z).reshape(-1)
+    if z.shape[0] == 6 * model.n_nodes and model.n_multipliers:
+        z = jnp.concatenate([z, jnp.zeros(model.n_multipliers)])
     terms = _terms(model, params, state, state.loads)
-    r, auxs = assembly.residual(terms, q.reshape(-1))
-    r = r + assembly.dead_load_vector(model, state.loads)
-    return r.reshape(-1, 6), (auxs[0] if model.n_beams else None)
+    r, auxs = assembly.residual(terms, z)
+    r = r + assembly.dead_load_vector(model, state.loads, model.n_unknowns)
+    return r[: 6 * model.n_nodes].reshape(-1, 6), (auxs[0] if model.n_beams else None)
 
 
 class _PathResult(NamedTuple):
@@ -77,6 +86,7 @@ class _PathResult(NamedTuple):
     iterations: jnp.ndarray
     residual_norm: jnp.ndarray
     step_size: jnp.ndarray
+    multipliers: jnp.ndarray
 
 
 def _interp(a: LoadParams, b: LoadParams, lam):
@@ -85,42 +95,56 @@ def _interp(a: LoadParams, b: LoadParams, lam):
 
 def _static_path(model: Model, opts: NewtonOptions, max_steps: int):
     free = model.free_dofs
-    N = model.n_nodes
+    N, nz, nm = model.n_nodes, model.n_unknowns, model.n_multipliers
 
     def run(params: Params, state: State, dlam0, min_dlam):
         start, target = state.loads, params.loads
         fs = jnp.maximum(force_scale(model, start), force_scale(model, target))
-        wr, wq = dof_weights(N, fs, model.length_scale)
+        if model.has_gravity and model.has_inertia:
+            from .dynamic import node_bodies, volume_masses
+
+            tot = jnp.sum(node_bodies(model, params)[1].mass)
+            if model.beam_inertia == "consistent":
+                tot = tot + jnp.sum(volume_masses(params, model).w_mass)
+            fs = jnp.maximum(fs, tot * jnp.linalg.norm(params.gravity))
+        wr, wq = dof_weights(N, fs, model.length_scale, nm)
 
         def cond(c):
-            st, lam, dlam, status, steps, its, rn, q_prev, dlam_prev = c
+            st, lam, dlam, status, steps, its, rn, z_prev, dlam_prev = c
             return (lam < 1.0) & (status == Status.SUCCESS) & (steps < max_steps)
 
         def body(c):
-            st, lam, dlam, status, steps, its, rn, q_prev, dlam_prev = c
+            st, lam, dlam, status, steps, its, rn, z_prev, dlam_prev = c
             lam_try = jnp.minimum(lam + dlam, 1.0)
             lp = _interp(start, target, lam_try)
-            # secant predictor: repeat the last converged increment, scaled to this step
-            q0 = q_prev * ((lam_try - lam) / jnp.where(dlam_prev > 0, dlam_prev, 1.0))
-            res = newton(_rj(model, params, st, lp), q0, free, wr, wq, opts)
+            # secant predictor: repeat the last converged increment, scaled to this step;
+            # multipliers (totals, not increments) from the last converged step
+            ratio = (lam_try - lam) / jnp.where(dlam_prev > 0, dlam_prev, 1.0)
+            z0 = jnp.concatenate([z_prev[: 6 * N] * ratio, z_prev[6 * N:]])
+            z0 = jnp.zeros(nz).at[free].set(z0[free])
+            res = newton(_rj(model, params, st, lp), z0, free, wr, wq, opts)
             ok = res.status == Status.SUCCESS
-            q_prev = jnp.where(ok, res.q, 0.0)
+            z_prev = jnp.where(ok, res.q, z_prev.at[: 6 * N].set(0.0))
             dlam_prev = jnp.where(ok, lam_try - lam, 0.0)
             _, sec = evaluate(model, params, st._replace(loads=lp), res.q)
-            new = advance(st, res.q, sec, lp) if model.n_beams else st
+            new = advance(st, res.q[: 6 * N].reshape(N, 6), sec, lp)
             st = jax.tree_util.tree_map(lambda a, b: jnp.where(ok, a, b), new, st)
             lam = jnp.where(ok, lam_try, lam)
             dlam_next = jnp.where(ok, jnp.minimum(2.0 * dlam, dlam0), 0.5 * dlam)
             status = jnp.where(ok | (dlam_next >= min_dlam), Status.SUCCESS, res.status).astype(jnp.int32)
-            return st, lam, dlam_next, status, steps + 1, its + res.iterations, res.residual_norm, q_prev, dlam_prev
+            return st, lam, dlam_next, status, steps + 1, its + res.iterations, res.residual_norm, z_prev, dlam_prev
 
         init = (state, jnp.float64(0.0), jnp.float64(dlam0), jnp.int32(Status.SUCCESS), jnp.int32(0), jnp.int32(0),
-                jnp.float64(0.0), jnp.zeros((N, 6)), jnp.float64(0.0))
-        st, lam, dlam, status, steps, its, rn, _, _ = jax.lax.while_loop(cond, body, init)
+                jnp.float64(0.0), jnp.zeros(nz).at[6 * N:].set(state_multipliers(state, nm)), jnp.float64(0.0))
+        st, lam, dlam, status, steps, its, rn, z_last, _ = jax.lax.while_loop(cond, body, init)
         status = jnp.where((status == Status.SUCCESS) & (lam < 1.0), Status.STEP_TOO_SMALL, status)
-        return _PathResult(st, status, lam, steps, its, rn, dlam)
+        return _PathResult(st, status, lam, steps, its, rn, dlam, z_last[6 * N:])
 
     return run
+
+
+def state_multipliers(state, nm):
+    return jnp.zeros(nm)
 
 
 def _solution(model: Model, params: Params, state: State, status, steps=0, its=0) -> StaticSolution:
@@ -183,14 +207,15 @@ def _linear_system(model: Model):
         st = initial_state(params)
         lp = params.loads
         q0 = jnp.zeros((model.n_nodes, 6))
-        z0 = q0.reshape(-1)
+        z0 = jnp.zeros(model.n_unknowns)
         terms_int = _terms(model, params, st, lp, with_loads=False)
         _, K, _ = assembly.residual_and_jacobian(terms_int, z0)
-        r_ext, _ = assembly.residual(_terms(model, params, st, lp, with_beams=False), z0)
-        r_ext = r_ext + assembly.dead_load_vector(model, lp)
-        qf = jnp.linalg.solve(K[jnp.ix_(free, free)], -r_ext[free])
-        q = jnp.zeros(6 * model.n_nodes).at[free].set(qf)
-        reac = -(K @ q + r_ext)
+        r_ext, _ = assembly.residual(_terms(model, params, st, lp, with_beams=False, with_joints=False), z0)
+        r_ext = r_ext + assembly.dead_load_vector(model, lp, model.n_unknowns)
+        qf = solve_equilibrated(K[jnp.ix_(free, free)], -r_ext[free])
+        z = jnp.zeros(model.n_unknowns).at[free].set(qf)
+        reac = -(K @ z + r_ext)[: 6 * model.n_nodes]
+        q = z[: 6 * model.n_nodes]
         if model.n_beams:
             data = assembly.beam_data(model, params, st)
             f = lambda qq: jax.vmap(assembly.beam3.sections)(qq[model.beam_nodes], data)
