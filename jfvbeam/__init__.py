@@ -4,7 +4,13 @@ The three-node finite-volume beam of Ghiringhelli, Masarati & Mantegazza (AIAA J
 2000), the beam element of MBDyn.  Float64 throughout; SI units.
 """
 
-from . import _config  # noqa: F401  (float64, compilation cache)
+import os as _os
+
+# A threaded OpenBLAS makes the small dense LAPACK calls inside jitted Newton loops 10-100x
+# slower on few-core machines; effective only if numpy was not imported yet.
+_os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+
+from . import _config  # noqa: E402,F401  (float64, compilation cache)
 from . import rotations, timefunctions
 from .analyses.dynamic import Simulation, simulate
 from .analyses.buckling import BucklingResult, solve_buckling

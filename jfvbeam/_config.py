@@ -20,3 +20,11 @@ if not os.environ.get("JFVBEAM_NO_CACHE"):
         jax.config.update("jax_persistent_cache_min_entry_size_bytes", 0)
     except Exception:  # a read-only home must not break the library
         pass
+
+try:  # limit an already-loaded OpenBLAS too (threadpoolctl is optional)
+    from threadpoolctl import threadpool_limits as _tl
+
+    if os.environ.get("OPENBLAS_NUM_THREADS", "1") == "1":
+        _tl(limits=1, user_api="blas")
+except Exception:
+    pass

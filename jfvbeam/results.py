@@ -4,10 +4,15 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
+import jax
 import numpy as np
 
 from .errors import Status
-from .rotations import euler123_from_rotation, rotvec_from_rotation
+from .rotations import euler123_from_rotation, rotation_from_g, rotvec_from_rotation
+
+_rotvec = jax.jit(rotvec_from_rotation)
+_euler = jax.jit(euler123_from_rotation)
+_rot_g = jax.jit(rotation_from_g)
 
 
 @dataclass(frozen=True)
@@ -72,7 +77,7 @@ class StaticSolution:
 
     def node_euler123(self, node_id):
         """Euler 1-2-3 angles (rad) of the node frame (MBDyn's output convention)."""
-        return np.asarray(euler123_from_rotation(self.rotation[self._i(node_id)]))
+        return np.asarray(_euler(self.rotation[self._i(node_id)]))
 
 
 def section_forces(sections, arclength) -> SectionForces:
@@ -91,4 +96,8 @@ def section_forces(sections, arclength) -> SectionForces:
 
 
 def relative_rotation_vectors(R, R0):
-    return np.asarray(rotvec_from_rotation(np.einsum("nij,nkj->nik", R, R0)))
+    return np.asarray(_rotvec(np.einsum("nij,nkj->nik", R, R0)))
+
+
+def rotations_from_g(g):
+    return np.asarray(_rot_g(np.asarray(g)))

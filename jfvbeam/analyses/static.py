@@ -22,7 +22,7 @@ from .. import assembly
 from ..errors import SolverError, Status
 from ..model import LoadParams, Model, Params
 from ..newton import NewtonOptions, dof_weights, newton, solve_equilibrated
-from ..results import StaticSolution, relative_rotation_vectors, section_forces
+from ..results import StaticSolution, relative_rotation_vectors, rotations_from_g, section_forces
 from ..rotations import rotation_from_g
 from ..state import State, advance, initial_state
 
@@ -243,7 +243,7 @@ def solve_linear_static(model: Model, params: Params) -> StaticSolution:
     q = np.asarray(q)
     reac = np.asarray(reac)
     x0 = np.asarray(params.nodes.position)
-    R = np.asarray(rotation_from_g(jnp.asarray(q[:, 3:]))) @ np.asarray(params.nodes.orientation)
+    R = rotations_from_g(q[:, 3:]) @ np.asarray(params.nodes.orientation)
     return StaticSolution(
         node_ids=model.node_ids,
         position=x0 + q[:, :3],
