@@ -57,7 +57,7 @@ def beam_geometry(params: Params, beam_nodes):
     return jnp.asarray(beam3.DN_EVAL)[None] / ds[..., None]
 
 
-def beam_data(model: Model, params: Params, state: State, prestress=None) -> beam3.BeamData:
+def beam_data(model: Model, params: Params, state: State, prestress=None, dN=None) -> beam3.BeamData:
     c = model.beam_nodes
     return beam3.BeamData(
         x_ref=state.x[c],
@@ -66,7 +66,7 @@ def beam_data(model: Model, params: Params, state: State, prestress=None) -> bea
         sec_R_ref=state.sec_R,
         sec_eps_ref=state.sec_eps,
         sec_kap_ref=state.sec_kap,
-        dN=beam_geometry(params, c),
+        dN=beam_geometry(params, c) if dN is None else dN,
         D=params.beams.stiffness,
         prestress=params.beams.prestress if prestress is None else prestress,
     )
@@ -76,7 +76,7 @@ def beam_term(model: Model, params: Params, state: State, prestress=None) -> Ter
     return node_term(model.beam_nodes, beam3.residual, beam_data(model, params, state, prestress), with_aux=True)
 
 
-def load_terms(model: Model, params: Params, state: State, lp: LoadParams, scale=1.0):
+def load_terms(model: Model, params: Params, state: State, lp: LoadParams, scale=1.0, weights=None):
     """Terms for motion-dependent loads (follower nodal, distributed); dead ones are separate.
 
     ``scale`` multiplies the load values (a time-function amplitude in dynamics).
@@ -89,11 +89,17 @@ def load_terms(model: Model, params: Params, state: State, lp: LoadParams, scale
     if len(model.distributed_beams):
         b = model.distributed_beams
         c = model.beam_nodes[b]
-        w = jax.vmap(loads.quad_weights)(params.nodes.position[c], params.nodes.orientation[c], params.beams.offset[b])
+        w = distributed_weights(model, params) if weights is None else weights
         s = scale if np.ndim(scale) == 0 else scale[1]
         data = loads.DistributedData(state.x[c], state.R[c], params.beams.offset[b], w, s * lp.distributed)
         terms.append(node_term(c, loads.distributed_residual, data))
     return terms
+
+
+def distributed_weights(model: Model, params: Params):
+    b = model.distributed_beams
+    c = model.beam_nodes[b]
+    return jax.vmap(loads.quad_weights)(params.nodes.position[c], params.nodes.orientation[c], params.beams.offset[b])
 
 
 def dead_load_vector(model: Model, lp: LoadParams, n_unknowns=None):

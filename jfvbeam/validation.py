@@ -31,9 +31,10 @@ def _rhs(model: Model, params: Params):
     st = initial_state(params)
     free = model.free_dofs
     grav = params.gravity if model.has_gravity else jnp.zeros(3)
-    bd = assembly.beam_data(model, params, st) if model.n_beams else None
-    nodes, bodies = dyn.node_bodies(model, params)
-    vm = dyn.volume_masses(params, model) if model.beam_inertia == "consistent" else None
+    dv = dyn.derive(model, params)
+    bd = assembly.beam_data(model, params, st, dN=dv.dN) if model.n_beams else None
+    nodes, bodies = dyn.inertia_nodes(model), dv.bodies
+    vm = dv.vm
 
     def forces(q, v, w, acc, t):
         x = st.x + q[:, :3]
@@ -57,7 +58,7 @@ def _rhs(model: Model, params: Params):
                 take(c), params.beams.offset, vm))
         lp = dyn.load_amplitudes(model, params, t)
         dummy = st._replace(x=x, R=R)  # loads act on the current configuration (q = 0 relative to it)
-        lt = assembly.load_terms(model, params, dummy, lp)
+        lt = assembly.load_terms(model, params, dummy, lp, weights=dv.dist_w)
         rl, _ = assembly.residual(lt, jnp.zeros(6 * N))
         return (r.reshape(-1) + rl + assembly.dead_load_vector(model, lp))
 

@@ -73,6 +73,25 @@ def node_bodies(model: Model, params: Params):
     return nodes, inertia.RigidBody(mass[nodes], S[nodes], J[nodes])
 
 
+class Derived(NamedTuple):
+    """Parameter-derived constants of a simulation, computed once outside the time loop."""
+
+    dN: object  # (E, 2, 3) or None
+    bodies: object  # RigidBody over inertia_nodes(model) or None
+    vm: object  # VolumeMass (consistent inertia) or None
+    dist_w: object  # distributed-load quadrature weights or None
+    grav: jnp.ndarray  # (3,)
+
+
+def derive(model: Model, params: Params) -> Derived:
+    dN = assembly.beam_geometry(params, model.beam_nodes) if model.n_beams else None
+    nodes, bodies = node_bodies(model, params)
+    vm = volume_masses(params, model) if model.beam_inertia == "consistent" else None
+    w = assembly.distributed_weights(model, params) if len(model.distributed_beams) else None
+    grav = params.gravity if model.has_gravity else jnp.zeros(3)
+    return Derived(dN, bodies if len(nodes) else None, vm, w, grav)
+
+
 def load_amplitudes(model: Model, params: Params, t):
     """Applied load values at time ``t`` (LoadParams), time functions applied."""
     amp = {k: jnp.ones(getattr(params.loads, k).shape[0]) for k in ("dead", "follower", "distributed")}
@@ -188,10 +207,11 @@ def static_terms(model: Model, params: Params, st: State, with_joints=True, with
     return terms
 
 
-def _terms(ctx: _Ctx, model: Model, params: Params, st: State, hist, lp: LoadParams, grav):
+def _terms(ctx: _Ctx, model: Model, params: Params, st: State, hist, lp: LoadParams, dv: Derived):
     terms = []
+    grav = dv.grav
     if model.n_beams:
-        bd = assembly.beam_data(model, params, st)
+        bd = assembly.beam_data(model, params, st, dN=dv.dN)
         if model.has_damping:
             def visc(q, kin, d):
                 bdd, E = d
@@ -205,19 +225,17 @@ def _terms(ctx: _Ctx, model: Model, params: Params, st: State, hist, lp: LoadPar
             else:  # configuration fixed: elastic forces do not depend on the accelerations
                 terms.append(_node_dyn_term(ctx, model.beam_nodes, lambda q, kin, d: beam3.residual(q, d), bd, st,
                                             hist, True))
-    nodes, bodies = node_bodies(model, params)
+    nodes = inertia_nodes(model)
     if len(nodes):
         terms.append(_node_dyn_term(ctx, nodes[:, None], lambda q, kin, b: inertia.body_forces(
-            jax.tree_util.tree_map(lambda a: a[0], kin), b, grav)[None, :], bodies, st, hist))
+            jax.tree_util.tree_map(lambda a: a[0], kin), b, grav)[None, :], dv.bodies, st, hist))
     if model.beam_inertia == "consistent":
-        vm = volume_masses(params, model)
         terms.append(_node_dyn_term(ctx, model.beam_nodes, lambda q, kin, d: inertia.consistent_forces(
-            kin, d[0], d[1], grav), (params.beams.offset, vm), st, hist))
+            kin, d[0], d[1], grav), (params.beams.offset, dv.vm), st, hist))
     if ctx.mode == "step":
-        terms += assembly.load_terms(model, params, st, lp)
+        terms += assembly.load_terms(model, params, st, lp, weights=dv.dist_w)
     else:
-        for t in assembly.load_terms(model, params, st, lp):  # loads at the initial configuration
-            k = t.idx.shape[1] // 6
+        for t in assembly.load_terms(model, params, st, lp, weights=dv.dist_w):  # at the initial configuration
             terms.append(assembly.Term(t.idx, lambda z, d, ker=t.kernel: ker(jnp.zeros_like(z), d), t.data))
     terms += _joint_terms(ctx, model, params, st, hist)
     return terms
@@ -260,8 +278,9 @@ class Outputs(NamedTuple):
     iterations: jnp.ndarray
 
 
-def _energy(model, params, st, kin_all, sec_psi, bodies_data, grav):
-    nodes, bodies = bodies_data
+def _energy(model, params, st, kin_all, sec_psi, dv: Derived):
+    nodes, bodies = inertia_nodes(model), dv.bodies
+    grav = dv.grav if model.has_gravity else None
     ke = jnp.zeros(())
     pe = jnp.zeros(())
     take = lambda idx: jax.tree_util.tree_map(lambda a: a[idx], kin_all)
@@ -272,7 +291,7 @@ def _energy(model, params, st, kin_all, sec_psi, bodies_data, grav):
             cm = bodies.mass[:, None] * kn.x + jnp.einsum("nij,nj->ni", kn.R, bodies.S)
             pe = pe - jnp.sum(cm @ grav)
     if model.beam_inertia == "consistent":
-        vm = volume_masses(params, model)
+        vm = dv.vm
         kb = take(model.beam_nodes)
         ke = ke + jnp.sum(jax.vmap(inertia.consistent_kinetic_energy)(kb, params.beams.offset, vm))
         if grav is not None:
@@ -297,13 +316,11 @@ def _build_run(model: Model, kind: str, opts: NewtonOptions, save_every: int, n_
     L = model.length_scale
     njoints = sum(len(ids) for _, _, ids in model.joint_groups)
 
-    def grav_of(params):
-        return params.gravity if model.has_gravity else jnp.zeros(3)
-
-    def equations(params, st, hist, c, t):
+    def equations(bundle, st, hist, c, t):
+        params, dv = bundle
         ctx = _Ctx("step", kind, c, t)
         lp = load_amplitudes(model, params, t)
-        terms = _terms(ctx, model, params, st, hist, lp, grav_of(params))
+        terms = _terms(ctx, model, params, st, hist, lp, dv)
         dead = assembly.dead_load_vector(model, lp, nz)
         return terms, dead
 
@@ -383,7 +400,8 @@ def _build_run(model: Model, kind: str, opts: NewtonOptions, save_every: int, n_
         carry, _ = jax.lax.while_loop(cond, body, (carry, h))
         return carry
 
-    def force_scale_dyn(params, t):
+    def force_scale_dyn(bundle, t):
+        params, dv = bundle
         lp = load_amplitudes(model, params, t)
         parts = [jnp.zeros(())]
         for a in lp:
@@ -391,23 +409,24 @@ def _build_run(model: Model, kind: str, opts: NewtonOptions, save_every: int, n_
                 parts += [jnp.max(jnp.abs(a[:, :3])), jnp.max(jnp.abs(a[:, 3:])) / L]
         if model.has_inertia:
             # inertia forces of a unit-g acceleration as a floor
-            _, b = node_bodies(model, params)
-            tot = jnp.sum(b.mass) if b.mass.shape[0] else 0.0
-            if model.beam_inertia == "consistent":
-                tot = tot + jnp.sum(volume_masses(params, model).w_mass)
+            tot = jnp.sum(dv.bodies.mass) if dv.bodies is not None else 0.0
+            if dv.vm is not None:
+                tot = tot + jnp.sum(dv.vm.w_mass)
             parts.append(9.81 * tot)
         return jnp.max(jnp.stack(parts))
 
-    def record(params, carry: _Carry, its):
+    def record(bundle, carry: _Carry, its):
+        params, dv = bundle
         st, hist = carry.st, carry.hist
         kin = integrators.Kinematics(st.x, st.R, hist.v, hist.w, hist.a, hist.wd, hist.w)
         psi = jnp.concatenate([st.sec_eps, st.sec_kap], -1)
-        ke, se, pe = _energy(model, params, st, kin, psi, node_bodies(model, params),
-                             grav_of(params) if model.has_gravity else None)
+        ke, se, pe = _energy(model, params, st, kin, psi, dv)
         return Outputs(carry.t, st.x, st.R, hist.v, hist.w, carry.theta, carry.theta_local, carry.reactions,
                        ke, se, pe, carry.violation, its)
 
     def run(params, carry0: _Carry, h, rho):
+        params = (params, derive(model, params))
+
         def chunk(carry, k):
             it0 = carry.iters
             t_stop = carry0.t + (k + 1) * save_every * h
@@ -421,6 +440,8 @@ def _build_run(model: Model, kind: str, opts: NewtonOptions, save_every: int, n_
             return carry, record(params, carry, carry.iters - it0)
 
         carry, outs = jax.lax.scan(chunk, carry0, jnp.arange(n_out))
+        first = record(params, carry0, jnp.int32(0))
+        outs = jax.tree_util.tree_map(lambda a, b: jnp.concatenate([a[None], b]), first, outs)
         return carry, outs
 
     return run
@@ -441,18 +462,16 @@ def _progress(k, n, t, status):
 # ----------------------------------------------------------------------------------------
 # initial conditions
 # ----------------------------------------------------------------------------------------
-def _initial(model: Model, kind: str, params: Params):
+def _initial(model: Model, kind: str, params: Params, st: State):
     """Consistent initial accelerations and multipliers (least squares over free dofs)."""
     N, nz = model.n_nodes, model.n_unknowns
-    st = initial_state(params)
     v0 = params.nodes.velocity
     w0 = params.nodes.angular_velocity
     zero_hist = integrators.initial_history(v0, w0, jnp.zeros_like(v0), jnp.zeros_like(v0))
     c = integrators.coefficients(kind, 0.5, 1.0, 1.0, True)
     ctx = _Ctx("accel", kind, c, jnp.zeros(()))
     lp = load_amplitudes(model, params, jnp.zeros(()))
-    grav = params.gravity if model.has_gravity else jnp.zeros(3)
-    terms = _terms(ctx, model, params, st, zero_hist, lp, grav)
+    terms = _terms(ctx, model, params, st, zero_hist, lp, derive(model, params))
     dead = assembly.dead_load_vector(model, lp, nz)
     y0 = jnp.zeros(nz)
     r, J, _ = assembly.residual_and_jacobian(terms, y0)
@@ -510,7 +529,24 @@ class Simulation:
         return self.position[:, i], self.rotation[:, i]
 
     def reaction(self, joint_id):
-        return self.reactions[:, self.joint_ids.index(joint_id)]
+        """(T, 6) force and moment the joint exerts on its node a (global frame)."""
+        try:
+            return self.reactions[:, self.joint_ids.index(joint_id)]
+        except ValueError:
+            raise KeyError(f"unknown joint {joint_id!r}") from None
+
+    def node_euler123(self, node_id):
+        """(T, 3) Euler 1-2-3 angles (rad) of a node frame, MBDyn's output convention."""
+        from ..results import _euler
+
+        return np.asarray(_euler(self.rotation[:, self.model.node(node_id)]))
+
+    def node_rotation_vector(self, node_id):
+        """(T, 3) rotation vector of the node's rotation from its initial frame (angle <= pi)."""
+        from ..results import _rotvec
+
+        R = self.rotation[:, self.model.node(node_id)]
+        return np.asarray(_rotvec(np.einsum("tij,kj->tik", R, R[0])))
 
     @property
     def total_energy(self):
@@ -518,15 +554,24 @@ class Simulation:
 
 
 def simulate(model: Model, params: Params, t_end: float, dt: float, *, integrator: str = "ms", rho_inf: float = 0.6,
-             save_every: int = 1, max_cuts: int = 6, newton_options: NewtonOptions = NewtonOptions(xtol=1e-10, max_iter=25),
-             progress: bool = False, raise_on_failure: bool = True) -> Simulation:
+             save_every: int = 1, max_cuts: int = 6,
+             newton_options: NewtonOptions = NewtonOptions(xtol=1e-10, max_iter=25, jacobian_reuse=4),
+             progress: bool = False, raise_on_failure: bool = True, state: State | None = None,
+             ) -> Simulation:
     """Integrate the model from its initial state to ``t_end`` (s) with step ``dt`` (s).
 
     ``integrator``: "ms" (MBDyn's two-step method, default), "galpha" (generalised-alpha,
     Arnold-Bruls), "trapezoidal" or "euler"; ``rho_inf`` in [0, 1] the asymptotic spectral
-    radius (ms, galpha).  Outputs every ``save_every`` steps.  On a Newton failure the
+    radius (ms, galpha).  Outputs every ``save_every`` steps.  Newton refreshes the Jacobian
+    every ``newton_options.jacobian_reuse`` iterations (default 4: modified Newton, which
+    with the Taylor predictor converges in about two iterations per step at the cost of one
+    Jacobian; use 1 for full Newton).  On a Newton failure the
     step is halved up to ``max_cuts`` times; then :class:`SolverError` states the time and
     step (or, with ``raise_on_failure=False``, the partial history is returned).
+
+    ``state``: start from a given configuration (e.g. ``solve_static(...).state``,
+    a pre-deformed structure) instead of the built geometry; initial velocities are
+    ``params.nodes.velocity`` / ``angular_velocity``.  Outputs include ``t = 0``.
     """
     if integrator not in integrators.KINDS:
         raise ValueError(f"integrator must be one of {integrators.KINDS}, got {integrator!r}")
@@ -547,8 +592,8 @@ def simulate(model: Model, params: Params, t_end: float, dt: float, *, integrato
     if fns is None:
         run = _build_run(model, integrator, newton_options, int(save_every), n_out, int(max_cuts), bool(progress))
 
-        def go(params, h, rho):
-            st, hist, z = _initial(model, integrator, params)
+        def go(params, st0, h, rho):
+            st, hist, z = _initial(model, integrator, params, st0)
             E = model.n_beams
             nj = sum(len(ids) for _, _, ids in model.joint_groups)
             carry0 = _Carry(st, hist, z, jnp.zeros(()), h, jnp.bool_(True), jnp.int32(0), jnp.int32(0),
@@ -557,7 +602,8 @@ def simulate(model: Model, params: Params, t_end: float, dt: float, *, integrato
             return run(params, carry0, h, rho)
 
         fns = model._cache[key] = jax.jit(go)
-    carry, outs = fns(params, jnp.float64(dt), jnp.float64(rho_inf))
+    st0 = initial_state(params) if state is None else state._replace(loads=initial_state(params).loads)
+    carry, outs = fns(params, st0, jnp.float64(dt), jnp.float64(rho_inf))
     status = Status(int(carry.status))
     if status != Status.SUCCESS and raise_on_failure:
         raise SolverError(
