@@ -96,6 +96,16 @@ class Model:
         return out
 
     @property
+    def is_grounded(self):
+        """True when a clamp or a joint to the ground holds the structure."""
+        return len(self.clamped_nodes) > 0 or any(k.grounded for k, _, _ in self.joint_groups)
+
+    def require_grounded(self, analysis):
+        if not self.is_grounded:
+            raise ModelError(f"{analysis}: the structure has no constraint to the ground (add a clamp or a grounded "
+                             f"joint); a free structure can only be simulated dynamically")
+
+    @property
     def has_inertia(self):
         return len(self.body_nodes) > 0 or self.beam_inertia != "none"
 

@@ -2,7 +2,7 @@
 
 Exact linear solution (beam along x, length L, clamped at x = 0, tip force F = (Fx, Fy, Fz)
 and couple C = (Cx, Cy, Cz) at x = L, constant section; linear strains eps = u' + e1 x phi
-... written as gamma2 = v' - phi3, gamma3 = w' + phi2):
+(paper Eq. 13), i.e. gamma2 = v' - phi3, gamma3 = w' + phi2):
 
     internal force  T(s) = F,       moment  M(s) = C + (L - s) e1 x F
     u   = Fx x / EA
@@ -115,9 +115,8 @@ def linear_solutions(multi):
 
 
 def _scales(F, C):
-    u_ex, phi_ex = exact(np.array([L]), F, C)
-    fscale = np.abs(F).max() + np.abs(C).max() / L
-    return fscale
+    """Force scale of a load case (N)."""
+    return np.abs(F).max() + np.abs(C).max() / L
 
 
 @pytest.mark.parametrize("case", list(CASES))

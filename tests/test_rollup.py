@@ -37,7 +37,7 @@ M_FULL = 2 * np.pi * EI / L
 
 @pytest.fixture(scope="module")
 def rollup():
-    """{n: (model, node ids, half-circle solution, full-circle solution)}."""
+    """{n: (model, node ids, half-circle solution, full-circle solution, params with the full couple)}."""
     sec = jf.Section.from_constants(EA, GA, GA, GJ, EI, EI)
     out = {}
     for group in GROUPS:
@@ -60,7 +60,7 @@ def rollup():
         half = jf.solve_static(m, couple(M_FULL / 2), steps=8)
         if group != (2,):
             assert full.load_steps == 16 and half.load_steps == 8  # no increment was cut
-        out.update({n: (m, ids[n], half, full) for n in group})
+        out.update({n: (m, ids[n], half, full, couple(M_FULL)) for n in group})
     return out
 
 
@@ -83,7 +83,7 @@ def test_full_circle_tip_returns_to_root(rollup):
     d, rot = [], []
     print("\nfull circle, M = 2 pi EI/L, steps=16:")
     for n in NS:
-        m, ids, half, full = rollup[n]
+        m, ids, half, full, _ = rollup[n]
         tip, root = ids[-1], ids[0]
         d.append(np.linalg.norm(full.node_position(tip) - full.node_position(root)) / L)
         rot.append(np.abs(full.node_rotation(tip) - np.eye(3)).max())
@@ -101,7 +101,7 @@ def test_half_circle_against_analytic_rollup(rollup):
     e_tip, e_nodes, e_rot = [], [], []
     print(f"\nhalf circle, M = pi EI/L, steps=8: tip at x = 0, y = 2L/pi = {2 * L / np.pi:.6f} exactly")
     for n in NS:
-        m, ids, half, full = rollup[n]
+        m, ids, half, full, _ = rollup[n]
         idx = [m.node(i) for i in ids]
         s = np.linspace(0, L, 2 * n + 1)
         xy, ang = circle(s, M)
@@ -123,21 +123,40 @@ def test_half_circle_against_analytic_rollup(rollup):
 @pytest.mark.parametrize("stage", ["half", "full"])
 def test_pure_bending_internal_forces(rollup, stage):
     for n in NS:
-        m, ids, half, full = rollup[n]
+        m, ids, half, full, _ = rollup[n]
         sol, M = (half, M_FULL / 2) if stage == "half" else (full, M_FULL)
         check_pure_bending(sol, M, ids)
 
 
 def check_pure_bending(sol, M, ids):
     sec = sol.sections
-    fs = M / L  # force scale of the Newton test
-    # no axial or shear force anywhere, M3 = M everywhere (section frame and global frame)
-    assert np.abs(sec.force).max() < 1e-8 * fs
-    assert np.abs(sec.force_local).max() < 1e-8 * fs
-    np.testing.assert_allclose(sec.moment_local[..., 2], M, rtol=1e-9)
-    assert np.abs(sec.moment_local[..., :2]).max() < 1e-9 * M
-    np.testing.assert_allclose(sec.moment, np.broadcast_to([0, 0, M], sec.moment.shape), rtol=0, atol=1e-9 * M)
+    fs = M / L  # force scale of the Newton test (rtol 1e-10 on the scaled residual)
+    # no axial or shear force anywhere (observed < 1e-10 fs: the Newton tolerance) ...
+    assert np.abs(sec.force).max() < 1e-9 * fs
+    assert np.abs(sec.force_local).max() < 1e-9 * fs
+    # ... and M3 = M at every point, in the section frame and in the global frame (round-off)
+    np.testing.assert_allclose(sec.moment_local[..., 2], M, rtol=1e-12)
+    assert np.abs(sec.moment_local[..., :2]).max() < 1e-12 * M
+    np.testing.assert_allclose(sec.moment, np.broadcast_to([0, 0, M], sec.moment.shape), rtol=0, atol=1e-12 * M)
     # curvature = M / EI: the strains are those of the exact circle
-    np.testing.assert_allclose(sec.strain[..., 5], M / EI, rtol=1e-9)
-    assert np.abs(sec.strain[..., :5]).max() < 1e-9 * M / EI * L
-    np.testing.assert_allclose(sol.reactions[ids[0]], [0, 0, 0, 0, 0, -M], atol=1e-9 * M)
+    np.testing.assert_allclose(sec.strain[..., 5], M / EI, rtol=1e-12)
+    assert np.abs(sec.strain[..., :5]).max() < 1e-12 * M / EI * L
+    np.testing.assert_allclose(sol.reactions[ids[0]], [0, 0, 0, 0, 0, -M], rtol=0, atol=1e-12 * M)
+
+
+def test_error_set_by_rotation_increment_per_element(rollup):
+    """Path dependence: for a given mesh the error falls like steps^-4, and meshes with the same
+    N x steps give nearly the same error (module docstring)."""
+    m, ids4, _, full16, p = rollup[4]
+    ids8, full16_8 = rollup[8][1], rollup[8][3]
+    d = lambda sol, ids: np.linalg.norm(sol.node_position(ids[-1]) - sol.node_position(ids[0])) / L
+    full32 = jf.solve_static(m, p, steps=32)  # the N = 4 / 8 model again, twice the steps
+    assert full32.load_steps == 32
+    d4_16, d8_16 = d(full16, ids4), d(full16_8, ids8)
+    d4_32, d8_32 = d(full32, ids4), d(full32, ids8)
+    print(f"\n|tip - root|/L: N=4: {d4_16:.3e} (16 steps), {d4_32:.3e} (32 steps); "
+          f"N=8: {d8_16:.3e} (16 steps), {d8_32:.3e} (32 steps)")
+    print(f"  rate in steps: N=4 {np.log2(d4_16 / d4_32):.2f}, N=8 {np.log2(d8_16 / d8_32):.2f}; "
+          f"N x steps = 128: N=4 {d4_32:.3e} vs N=8 {d8_16:.3e}")
+    assert np.log2(d4_16 / d4_32) > 3.5 and np.log2(d8_16 / d8_32) > 3.5
+    assert abs(d4_32 / d8_16 - 1) < 0.2

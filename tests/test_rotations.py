@@ -11,6 +11,8 @@ finite differences (Richardson-extrapolated central differences) of ``R(g(t))``,
 ``jax.jacfwd``, and elementary rotation matrices written out in numpy.
 """
 
+import zlib
+
 import numpy as np
 import jax
 import jax.numpy as jnp
@@ -70,6 +72,13 @@ def random_g(n, max_angle=3.0):
 
 
 G_SAMPLES = np.concatenate([random_g(40), 1e-3 * random_unit(3), [[0.0, 0.0, 0.0], [100.0, -30.0, 5.0]]])
+
+
+@pytest.fixture(autouse=True)
+def _seed(request):
+    """Each test draws its random samples from its own fixed seed (independent of test order)."""
+    global RNG
+    RNG = np.random.default_rng(zlib.crc32(request.node.name.encode()))
 
 
 def test_skew_and_axial():

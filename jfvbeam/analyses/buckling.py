@@ -64,12 +64,18 @@ def _matrices(model: Model):
 
 def solve_buckling(model: Model, params: Params, n_modes: int | None = None) -> BucklingResult:
     """Critical load factors of the reference load ``params.loads`` and buckling modes."""
+    model.require_grounded("buckling analysis")
     fn = model._cache.get("buckling")
     if fn is None:
         fn = model._cache["buckling"] = jax.jit(_matrices(model))
     K0, Ks = (np.asarray(a) for a in fn(params))
     free = model.free_dofs
-    A = -np.linalg.solve(K0[np.ix_(free, free)], Ks[np.ix_(free, free)])
+    # equilibrate K0 (rows, columns) before solving: shear-stiff sections give entries
+    # spanning many decades, and the scaling keeps the eigenvalues at round-off accuracy
+    K0f, Ksf = K0[np.ix_(free, free)], Ks[np.ix_(free, free)]
+    r = 1.0 / np.max(np.abs(K0f), axis=1)
+    c = 1.0 / np.max(np.abs(K0f * r[:, None]), axis=0)
+    A = -(c[:, None] * np.linalg.solve(r[:, None] * K0f * c[None, :], r[:, None] * Ksf))
     mu, V = np.linalg.eig(A)
     scale = np.max(np.abs(mu)) if mu.size else 0.0
     keep = (np.abs(mu) > 1e-10 * scale) & (np.abs(mu.imag) <= 1e-8 * np.abs(mu))

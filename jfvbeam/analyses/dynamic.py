@@ -484,7 +484,22 @@ def _initial(model: Model, kind: str, params: Params, st: State):
     acc = y[: 6 * N].reshape(N, 6)
     hist = integrators.initial_history(v0, w0, acc[:, :3], acc[:, 3:])
     z = jnp.zeros(nz).at[6 * N:].set(y[6 * N:])
-    return st, hist, z
+    # outputs at t = 0: section forces, joint reactions (B^T lambda) and violation
+    E = model.n_beams
+    _, auxs = assembly.residual(terms[:1], y) if E else (None, [None])
+    sec = auxs[0]
+    theta = sec.theta if E else jnp.zeros((0, 2, 6))
+    theta_local = sec.theta_local if E else jnp.zeros((0, 2, 6))
+    reac, viol = [jnp.zeros((0, 6))], [jnp.zeros(())]
+    nj = len(model.joint_groups)
+    if nj:
+        sterms = _joint_terms(_Ctx("static", kind, None, jnp.zeros(())), model, params, st, None)
+        for (jk, _, _), tm, sm in zip(model.joint_groups, terms[len(terms) - nj:], sterms):
+            out, _ = jax.vmap(tm.kernel)(y[tm.idx], tm.data)
+            reac.append(out[:, :6])
+            phi, _ = jax.vmap(sm.kernel)(z[sm.idx], sm.data)
+            viol.append(jnp.max(jnp.abs(phi[:, 6 * jk.n_nodes:])))
+    return st, hist, z, (theta, theta_local, jnp.concatenate(reac, 0), jnp.max(jnp.stack(viol)))
 
 
 # ----------------------------------------------------------------------------------------
@@ -593,12 +608,9 @@ def simulate(model: Model, params: Params, t_end: float, dt: float, *, integrato
         run = _build_run(model, integrator, newton_options, int(save_every), n_out, int(max_cuts), bool(progress))
 
         def go(params, st0, h, rho):
-            st, hist, z = _initial(model, integrator, params, st0)
-            E = model.n_beams
-            nj = sum(len(ids) for _, _, ids in model.joint_groups)
+            st, hist, z, out0 = _initial(model, integrator, params, st0)
             carry0 = _Carry(st, hist, z, jnp.zeros(()), h, jnp.bool_(True), jnp.int32(0), jnp.int32(0),
-                            jnp.int32(0), jnp.int32(0), jnp.zeros(()), jnp.zeros((E, 2, 6)), jnp.zeros((E, 2, 6)),
-                            jnp.zeros((nj, 6)), jnp.zeros(()))
+                            jnp.int32(0), jnp.int32(0), jnp.zeros(()), *out0)
             return run(params, carry0, h, rho)
 
         fns = model._cache[key] = jax.jit(go)

@@ -120,8 +120,15 @@ def _static_path(model: Model, opts: NewtonOptions, max_steps: int):
             # secant predictor: repeat the last converged increment, scaled to this step;
             # multipliers (totals, not increments) from the last converged step
             ratio = (lam_try - lam) / jnp.where(dlam_prev > 0, dlam_prev, 1.0)
-            z0 = jnp.concatenate([z_prev[: 6 * N] * ratio, z_prev[6 * N:]])
-            z0 = jnp.zeros(nz).at[free].set(z0[free])
+            z_sec = jnp.concatenate([z_prev[: 6 * N] * ratio, z_prev[6 * N:]])
+            z_sec = jnp.zeros(nz).at[free].set(z_sec[free])
+            z_zero = jnp.zeros(nz).at[6 * N:].set(z_prev[6 * N:])
+            # start from whichever of the secant predictor and the last state balances better
+            # (the secant guess overshoots on strongly curving paths such as the roll-up)
+            terms = _terms(model, params, st, lp)
+            dead = assembly.dead_load_vector(model, lp, model.n_unknowns)
+            norm = lambda z: jnp.max(jnp.abs((assembly.residual(terms, z)[0] + dead)[free] * wr[free]))
+            z0 = jnp.where(norm(z_sec) < norm(z_zero), z_sec, z_zero)
             res = newton(_rj(model, params, st, lp), z0, free, wr, wq, opts)
             ok = res.status == Status.SUCCESS
             z_prev = jnp.where(ok, res.q, z_prev.at[: 6 * N].set(0.0))
@@ -183,6 +190,7 @@ def solve_static(model: Model, params: Params, state: State | None = None, *, st
     """
     if int(steps) < 1:
         raise ValueError(f"steps must be >= 1, got {steps}")
+    model.require_grounded("static analysis")
     state = initial_state(params) if state is None else state
     key = ("static", newton_options, int(max_steps))
     fn = model._cache.get(key)
@@ -236,6 +244,7 @@ def solve_linear_static(model: Model, params: Params) -> StaticSolution:
     ``phi``, which is reported as ``rotation_vector``; internal forces are the
     linearised ones.
     """
+    model.require_grounded("linear static analysis")
     fn = model._cache.get("linear")
     if fn is None:
         fn = model._cache["linear"] = jax.jit(_linear_system(model))

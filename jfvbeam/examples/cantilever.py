@@ -56,7 +56,7 @@ def run_cantilever(n_elements=4, out=None):
         ax[0].legend()
         s = lin.sections
         ax[1].plot(s.arclength.ravel(), s.moment[..., 2].ravel(), "s", label="M3 at evaluation points")
-        ax[1].plot(x, -(L - x), "k--", label="exact")
+        ax[1].plot(x, L - x, "k--", label="exact")
         ax[1].set(xlabel="s [m]", ylabel="bending moment [N m]")
         ax[1].legend()
         fig.tight_layout()

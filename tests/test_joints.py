@@ -1,0 +1,148 @@
+"""Joints as Lagrange multipliers: kinematics imposed exactly, reactions against statics.
+
+References are analytic: a constant-acceleration slide (the integrators are exact for a
+quadratic motion), imposed rotation laws, and static equilibrium of hanging bodies.
+"""
+
+import numpy as np
+import pytest
+
+import jfvbeam as jf
+import jfvbeam.timefunctions as tf
+
+G = 9.81
+
+
+def _angle_about(R, axis):
+    """Rotation angle of R about a known axis (R a pure rotation about it)."""
+    from jfvbeam.rotations import rotvec_from_rotation
+
+    phi = np.asarray(rotvec_from_rotation(R))
+    return phi @ axis
+
+
+@pytest.fixture(scope="module")
+def slider():
+    b = jf.ModelBuilder()
+    b.add_node("n", (0.0, 0.0, 0.0))
+    b.add_body("n", 3.0, centre=(0.0, 0.2, 0.0), inertia=np.diag([0.1, 0.2, 0.3]))
+    b.add_prismatic("slide", "n", None, axis=(1.0, 0.0, 0.0))
+    b.set_gravity((-G, -G, 0.0))
+    return b.build()
+
+
+@pytest.mark.parametrize("integrator", ["ms", "galpha"])
+def test_prismatic_free_fall_is_exact(slider, integrator):
+    """Along the free axis x(t) = -g t^2 / 2; the other motions stay locked."""
+    model, params = slider
+    sim = jf.simulate(model, params, t_end=0.5, dt=0.01, integrator=integrator)
+    t = sim.time
+    x = sim.position[:, 0]
+    # both integrators integrate a constant acceleration exactly (second order)
+    np.testing.assert_allclose(x[:, 0], -0.5 * G * t**2, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(x[:, 1:], 0.0, atol=1e-12)
+    np.testing.assert_allclose(sim.rotation[:, 0], np.broadcast_to(np.eye(3), (t.size, 3, 3)), atol=1e-12)
+    # the joint carries the weight along y and the moment of the offset mass (3 kg at y = 0.2)
+    reac = sim.reaction("slide")
+    np.testing.assert_allclose(reac[:, 1], 3.0 * G, rtol=1e-10)
+    np.testing.assert_allclose(reac[:, 0], 0.0, atol=1e-9)
+    assert sim.violation.max() < 1e-12
+
+
+@pytest.fixture(scope="module")
+def driven():
+    """Node with a body, driven about z by a revolute hinge, another by a pitch joint."""
+    b = jf.ModelBuilder()
+    b.add_node("hinge", (0.0, 0.0, 0.0))
+    b.add_body("hinge", 2.0, centre=(0.5, 0.0, 0.0), inertia=np.diag([0.01, 0.02, 0.03]))
+    b.add_revolute_hinge("drive", "hinge", None, axis=(0.0, 0.0, 1.0), drive=tf.sine(0.7, 5.0, 0.0, 0.0))
+    b.add_node("pitch", (0.0, 1.0, 0.0))
+    b.add_body("pitch", 1.0, inertia=np.diag([0.1, 0.1, 0.1]))
+    b.add_joint("pitch", "pitch", None, drive=tf.ramp(0.0, 0.5, 0.0, 0.3), drive_axis=1)
+    b.add_node("spin", (0.0, 2.0, 0.0))
+    b.add_body("spin", 1.0, centre=(0.0, 0.0, 0.1), inertia=np.diag([0.1, 0.2, 0.3]))
+    b.add_revolute_hinge("spin", "spin", None, axis=(1.0, 0.0, 0.0), drive=tf.cosine(0.0, 0.4, 0.0, 20.0),
+                         drive_type="velocity")
+    return b.build()
+
+
+def test_drives_impose_angles(driven):
+    model, params = driven
+    sim = jf.simulate(model, params, t_end=0.6, dt=0.002, integrator="ms")
+    t = sim.time
+    _, R = sim.node("hinge")
+    np.testing.assert_allclose([_angle_about(r, np.array([0, 0, 1.0])) for r in R], 0.7 * np.sin(5.0 * t), atol=1e-10)
+    _, R = sim.node("pitch")
+    np.testing.assert_allclose([_angle_about(r, np.array([0, 1.0, 0])) for r in R], 0.3 * np.clip(t / 0.5, 0, 1),
+                               atol=1e-10)
+    # velocity drive: angle = integral of the cosine spin-up, 0 -> 20 rad/s over 0.4 s
+    T = 0.4
+    s = np.clip(t, 0, T)
+    ang = 10.0 * (s - T / np.pi * np.sin(np.pi * s / T)) + 20.0 * np.clip(t - T, 0, None)
+    _, R = sim.node("spin")
+    got = np.unwrap([np.arctan2(r[2, 1], r[1, 1]) for r in R])
+    np.testing.assert_allclose(got, ang, atol=1e-9)
+    # the angular velocity follows the imposed law to the integration error of the rate
+    w = sim.angular_velocity[:, model.node("spin"), 0]
+    wexact = 10.0 * (1 - np.cos(np.pi * s / T)) + 0.0 * t
+    wexact[t > T] = 20.0
+    assert np.max(np.abs(w - wexact)) < 2e-3 * 20.0
+
+
+def test_hanging_pendulum_reaction_static_and_dynamic():
+    """A body hanging at rest below a spherical hinge: reaction = weight, in both analyses."""
+    b = jf.ModelBuilder()
+    b.add_node("a", (0.0, 0.0, 0.0))
+    b.add_body("a", 4.0, centre=(0.0, 0.0, -1.0), inertia=np.diag([0.1, 0.1, 0.05]))
+    b.add_spherical_hinge("pin", "a", None)
+    b.set_gravity((0.0, 0.0, -G))
+    model, params = b.build()
+    sim = jf.simulate(model, params, t_end=0.2, dt=0.01)
+    np.testing.assert_allclose(sim.reaction("pin")[:, :3], np.broadcast_to([0, 0, 4.0 * G], (sim.time.size, 3)),
+                               rtol=1e-12, atol=1e-9)
+    np.testing.assert_allclose(sim.position[:, 0], 0.0, atol=1e-14)
+
+
+def test_two_body_spherical_hinge_keeps_the_point():
+    """Two free bodies joined at a point by a spherical hinge: the point stays coincident."""
+    b = jf.ModelBuilder()
+    b.add_node("a", (0.0, 0.0, 0.0), angular_velocity=(0.0, 0.0, 2.0))
+    b.add_node("b", (1.0, 0.0, 0.0), velocity=(0.0, 1.0, 0.0), angular_velocity=(0.3, 0.0, 0.0))
+    b.add_body("a", 1.0, inertia=np.diag([0.1, 0.2, 0.3]))
+    b.add_body("b", 2.0, inertia=np.diag([0.3, 0.2, 0.1]))
+    b.add_spherical_hinge("pin", "a", "b", position=(0.5, 0.0, 0.0))
+    model, params = b.build()
+    sim = jf.simulate(model, params, t_end=1.0, dt=0.005)
+    f_a = np.array([0.5, 0.0, 0.0])
+    f_b = np.array([-0.5, 0.0, 0.0])
+    Pa = sim.position[:, 0] + np.einsum("tij,j->ti", sim.rotation[:, 0], f_a)
+    Pb = sim.position[:, 1] + np.einsum("tij,j->ti", sim.rotation[:, 1], f_b)
+    assert np.max(np.abs(Pa - Pb)) < 1e-10
+    # linear momentum is conserved (no external force): total momentum of the two bodies
+    p = 1.0 * sim.velocity[:, 0] + 2.0 * sim.velocity[:, 1]
+    np.testing.assert_allclose(p, np.broadcast_to(p[0], p.shape), atol=1e-9)
+    # the initial velocities were not consistent with the hinge; a solver would either fail
+    # or project them: we only require the constraint to hold at every output
+    assert sim.violation.max() < 1e-10
+
+
+def test_static_hinged_beam_with_joint_reaction():
+    """Static: a beam pinned at the root (revolute) and carried by a tip force: reactions."""
+    b = jf.ModelBuilder()
+    sec = jf.Section.from_constants(1e7, 1e6, 1e6, 1e3, 1e3, 1e3)
+    ids = b.add_beam_line("b", (0.0, 0.0, 0.0), (2.0, 0.0, 0.0), 2, sec)
+    b.add_revolute_hinge("root", ids[0], None, axis=(0.0, 1.0, 0.0))  # pinned about y at x = 0
+    # roller at x = 2: a total joint locking the y and z displacements only
+    b.add_joint("tip", ids[-1], None, position_lock=(False, True, True), rotation_lock=(False, False, False))
+    b.add_force(ids[2], force=(0.0, 0.0, -10.0))  # mid-span load
+    model, params = b.build()
+    lin = jf.solve_linear_static(model, params)
+    non = jf.solve_static(model, params)
+    # statically determinate: M(s) = (P/2) min(s, L - s), the supports carry P/2 each
+    for sol, tol in ((lin, 1e-10), (non, 1e-5)):  # nonlinear: rotations ~1e-3 change the arms by ~1e-6
+        m2 = sol.sections.moment_local[..., 1]  # bending about e2 (deflection along z)
+        s = sol.sections.arclength
+        np.testing.assert_allclose(np.abs(m2), 5.0 * np.minimum(s, 2.0 - s), rtol=tol)
+    # linear deflection at mid-span: P L^3 / (48 EI) + P L / (4 GA)
+    w = lin.node_displacement(ids[2])[2]
+    np.testing.assert_allclose(w, -(10.0 * 8.0 / (48 * 1e3) + 10.0 * 2.0 / (4 * 1e6)), rtol=1e-10)
