@@ -13,6 +13,7 @@ _os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 from . import _config  # noqa: E402,F401  (float64, compilation cache)
 from . import rotations, timefunctions
 from .analyses.dynamic import Simulation, simulate
+from .analyses.modal import ModalResult, linearize, solve_modes
 from .analyses.buckling import BucklingResult, solve_buckling
 from .analyses.static import evaluate, solve_linear_static, solve_static
 from .errors import ModelError, SolverError, Status
@@ -26,6 +27,9 @@ __all__ = [
     "rotations",
     "timefunctions",
     "simulate",
+    "solve_modes",
+    "linearize",
+    "ModalResult",
     "Simulation",
     "ModelBuilder",
     "Model",

@@ -117,9 +117,13 @@ def _local(ctx: _Ctx, z, kd):
         x_ref, R_ref, hs = kd
         kin = jax.vmap(lambda q, xr, Rr, h: integrators.kinematics(ctx.kind, q, xr, Rr, h, ctx.c))(z, x_ref, R_ref, hs)
         return z, kin
-    if ctx.mode == "static":  # configuration only: no motion
+    if ctx.mode in ("static", "lin_v", "lin_a"):  # about a state at rest (linearisation modes)
         x_ref, R_ref = kd[0], kd[1]
         zero = jnp.zeros_like(z[:, :3])
+        if ctx.mode == "lin_v":  # unknowns are velocities
+            return jnp.zeros_like(z), integrators.Kinematics(x_ref, R_ref, z[:, :3], z[:, 3:], zero, zero, z[:, 3:])
+        if ctx.mode == "lin_a":  # unknowns are accelerations
+            return jnp.zeros_like(z), integrators.Kinematics(x_ref, R_ref, zero, zero, z[:, :3], z[:, 3:], zero)
         R = R_ref + jax.vmap(rotation_delta_from_g)(z[:, 3:]) @ R_ref
         return z, integrators.Kinematics(x_ref + z[:, :3], R, zero, zero, zero, zero, zero)
     x0, R0, v0, w0 = kd
@@ -127,7 +131,7 @@ def _local(ctx: _Ctx, z, kd):
 
 
 def _kin_data(ctx: _Ctx, st: State, hist, conn):
-    if ctx.mode == "static":
+    if ctx.mode in ("static", "lin_v", "lin_a"):
         return st.x[conn], st.R[conn]
     if ctx.mode == "step":
         return st.x[conn], st.R[conn], jax.tree_util.tree_map(lambda a: a[conn], hist)

@@ -1,0 +1,164 @@
+"""Modal analysis about a state at rest: the reference configuration or a static solution.
+
+The element kernels are linearised with ``jax.jacfwd`` three times, with respect to the
+nodal displacements/rotations, their rates and their second rates, giving
+``M q'' + C q' + K q = 0`` (``K`` includes the prestress and follower-load stiffness of
+the state; ``C`` the viscoelastic damping).  Clamped dofs are eliminated; joint
+constraints ``B q = 0`` by projecting on an orthonormal basis of the null space of ``B``.
+The finite-volume matrices are not symmetric, so the eigenproblem is solved in first-order
+form and eigenvalues may be complex: ``lambda = -zeta w +- i w sqrt(1 - zeta^2)``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from .. import assembly
+from ..elements import beam3, inertia
+from ..model import Model, Params
+from ..state import State, initial_state
+from . import dynamic as dyn
+
+__all__ = ["linearize", "solve_modes", "ModalResult"]
+
+
+def _lin_terms(mode, model: Model, params: Params, st: State, dv):
+    ctx = dyn._Ctx(mode, "ms", None, jnp.zeros(()))
+    grav = dv.grav
+    terms = []
+    if model.n_beams:
+        bd = assembly.beam_data(model, params, st, dN=dv.dN)
+        if model.has_damping:
+            def visc(q, kin, d):
+                return beam3.viscoelastic_residual(q, jnp.concatenate([kin.v, kin.g_dot], -1), d[0], d[1])
+
+            terms.append(dyn._node_dyn_term(ctx, model.beam_nodes, visc, (bd, params.beams.damping), st, None, True))
+        elif mode == "static":
+            terms.append(assembly.node_term(model.beam_nodes, beam3.residual, bd, with_aux=True))
+    nodes = dyn.inertia_nodes(model)
+    if len(nodes):
+        terms.append(dyn._node_dyn_term(ctx, nodes[:, None], lambda q, kin, b: inertia.body_forces(
+            jax.tree_util.tree_map(lambda a: a[0], kin), b, grav)[None, :], dv.bodies, st, None))
+    if model.beam_inertia == "consistent":
+        terms.append(dyn._node_dyn_term(ctx, model.beam_nodes, lambda q, kin, d: inertia.consistent_forces(
+            kin, d[0], d[1], grav), (params.beams.offset, dv.vm), st, None))
+    if mode == "static":
+        terms += assembly.load_terms(model, params, st, st.loads, weights=dv.dist_w)
+        terms += dyn._joint_terms(ctx, model, params, st, None)
+    return terms
+
+
+def linearize(model: Model, params: Params, state: State | None = None):
+    """Dense ``(M, C, K)`` over the unknown vector (node dofs, then multipliers) at ``state``.
+
+    Signs: ``M q'' + C q' + K q + B^T lambda = 0`` with ``K`` bordered by the joint rows.
+    """
+    st = initial_state(params) if state is None else state
+    dv = dyn.derive(model, params)
+    z0 = jnp.zeros(model.n_unknowns)
+    out = []
+    for mode in ("lin_a", "lin_v", "static"):
+        terms = _lin_terms(mode, model, params, st, dv)
+        if terms:
+            _, J, _ = assembly.residual_and_jacobian(terms, z0)
+        else:
+            J = jnp.zeros((model.n_unknowns, model.n_unknowns))
+        out.append(-J)
+    return tuple(out)
+
+
+@dataclass(frozen=True)
+class ModalResult:
+    """Modes sorted by frequency.
+
+    ``frequencies`` (Hz, undamped natural ``|lambda| / 2 pi``), ``damping_ratios``,
+    ``eigenvalues`` (complex, 1/s), ``shapes`` (k, N, 6) nodal displacements and rotations
+    (real part, scaled to a unit largest entry), ``labels`` ("axial", "torsion",
+    "bending-2" (motion along the node e2 axis), "bending-3") by dominant motion.
+    """
+
+    frequencies: np.ndarray
+    damping_ratios: np.ndarray
+    eigenvalues: np.ndarray
+    shapes: np.ndarray
+    labels: tuple
+    node_ids: tuple
+
+
+def _label(shape, R, L):
+    u = np.einsum("nji,nj->ni", R, shape[:, :3])
+    p = np.einsum("nji,nj->ni", R, shape[:, 3:]) * L
+    e = {"axial": np.sum(u[:, 0] ** 2), "bending-2": np.sum(u[:, 1] ** 2), "bending-3": np.sum(u[:, 2] ** 2),
+         "torsion": np.sum(p[:, 0] ** 2)}
+    return max(e, key=e.get)
+
+
+def solve_modes(model: Model, params: Params, state: State | None = None, n_modes: int | None = None) -> ModalResult:
+    """Natural frequencies, damping ratios and mode shapes about ``state`` (default: reference)."""
+    if not model.has_inertia:
+        raise ValueError("modal analysis needs inertia: give the sections mass or add bodies")
+    key = "linearize"
+    fn = model._cache.get(key)
+    if fn is None:
+        fn = model._cache[key] = jax.jit(lambda p, s: linearize(model, p, s))
+    st = initial_state(params) if state is None else state
+    M, C, K = (np.asarray(a) for a in fn(params, st))
+    free = model.free_dofs
+    n6 = 6 * model.n_nodes
+    qf = free[free < n6]
+    mf = free[free >= n6]
+    Mq, Cq, Kq = (A[np.ix_(qf, qf)] for A in (M, C, K))
+    if mf.size:  # constraints B q = 0: project on the null space of B
+        B = K[np.ix_(mf, qf)]
+        _, sv, Vt = np.linalg.svd(B)
+        rank = int(np.sum(sv > 1e-10 * max(sv.max(), 1e-300)))
+        T = Vt[rank:].T
+    else:
+        T = np.eye(qf.size)
+    Mr, Cr, Kr = (T.T @ A @ T for A in (Mq, Cq, Kq))
+    n = Mr.shape[0]
+    # massless dofs (static nodes) are condensed out: M_r must be invertible on the rest
+    mdiag = np.abs(np.diag(Mr))
+    massive = mdiag > 1e-12 * mdiag.max()
+    if not np.all(massive):
+        a, b = np.flatnonzero(massive), np.flatnonzero(~massive)
+        # static condensation: q_b = -K_bb^-1 K_ba q_a (no inertia or damping on b)
+        Kbb_inv_Kba = np.linalg.solve(Kr[np.ix_(b, b)], Kr[np.ix_(b, a)])
+        S = np.zeros((n, a.size))
+        S[a, np.arange(a.size)] = 1.0
+        S[b] = -Kbb_inv_Kba
+        Mr, Cr, Kr = (S.T @ A @ S for A in (Mr, Cr, Kr))
+        T = T @ S
+        n = a.size
+    if np.any(Cr):  # damped: first-order form
+        Minv = np.linalg.inv(Mr)
+        A = np.block([[np.zeros((n, n)), np.eye(n)], [-Minv @ Kr, -Minv @ Cr]])
+        lam, V = np.linalg.eig(A)
+    else:  # undamped: M^-1 K v = w^2 v (half the size, more accurate eigenvectors)
+        mu, V = np.linalg.eig(np.linalg.solve(Mr, Kr))
+        lam = 1j * np.sqrt(mu.astype(complex))
+        lam = np.where(lam.imag < 0, -lam, lam)
+    keep = lam.imag > 1e-9 * np.abs(lam).max()  # one of each conjugate pair (oscillatory modes)
+    overdamped = np.abs(lam.imag) <= 1e-9 * np.abs(lam).max()
+    lam_all = np.concatenate([lam[keep], lam[overdamped]])
+    V_all = np.concatenate([V[:, keep], V[:, overdamped]], 1)
+    order = np.argsort(np.abs(lam_all))
+    lam_all, V_all = lam_all[order], V_all[:, order]
+    if n_modes is not None:
+        lam_all, V_all = lam_all[:n_modes], V_all[:, :n_modes]
+    wn = np.abs(lam_all)
+    zeta = -lam_all.real / np.where(wn > 0, wn, 1.0)
+    shapes = np.zeros((lam_all.size, n6))
+    phys = T @ V_all[:n]  # (nq, k)
+    # rotate each complex shape so its largest entry is real, then keep the real part
+    big = phys[np.argmax(np.abs(phys), axis=0), np.arange(phys.shape[1])]
+    phys = (phys / np.where(np.abs(big) > 0, big, 1.0)).real
+    shapes[:, qf] = phys.T
+    shapes = shapes.reshape(-1, model.n_nodes, 6)
+    R = np.asarray(st.R)
+    labels = tuple(_label(s, R, model.length_scale) for s in shapes)
+    return ModalResult(wn / (2 * np.pi), zeta, lam_all, shapes, labels, model.node_ids)
