@@ -19,7 +19,7 @@ Timing conventions
   A new ``dt`` at a fixed ``t_end`` changes the number of steps, so it always compiles
   again (see the README).
 * *run*: median wall time of repeated public ``jf.simulate`` calls (3 calls if one takes
-  under 0.5 s, 2 under 4 s, else 1), including the conversion of the outputs to numpy.
+  under 0.5 s, 2 under 2 s, else 1), including the conversion of the outputs to numpy.
   ``cpu`` is the process CPU time of the same calls (all threads).
 * The process is made single-threaded before numpy / jax are imported
   (``OPENBLAS_NUM_THREADS=1``, ``XLA_FLAGS=--xla_cpu_multi_thread_eigen=false``) and
@@ -144,7 +144,7 @@ def _call(model, params, t_end, dt, kind, rho, save_every):
 
 
 def _n_repeats(t_single):
-    return 3 if t_single < 0.5 else (2 if t_single < 4.0 else 1)
+    return 3 if t_single < 0.5 else (2 if t_single < 2.0 else 1)
 
 
 def timed_runs(model, params, t_end, dt, kind, rhos, save_every, first=True):
@@ -268,6 +268,15 @@ def git_info():
 # --------------------------------------------------------------------------------------
 # P3: work-precision of the step-loaded cantilever
 # --------------------------------------------------------------------------------------
+def _ref_error_estimate(meta):
+    """The reference's own error: the mesh check (N/2) bounds the spatial error; the step
+    check (2 dt) divided by 3 estimates the time error at dt (second-order method)."""
+    cfg = meta.get("config") or {}
+    est = [chk["rel_max_diff"] / (3.0 if chk["dt"] > cfg.get("dt", chk["dt"]) else 1.0)
+           for chk in meta.get("checks", []) if "rel_max_diff" in chk]
+    return float(np.sqrt(np.sum(np.square(est)))) if est else None
+
+
 def p3_reference(ref_cfg, checks, cache_path=None, read_only=False):
     """Tip u_y at t_k = 0.01 k from a fine run, and the differences to the check runs.
 
@@ -285,6 +294,7 @@ def p3_reference(ref_cfg, checks, cache_path=None, read_only=False):
             if meta.get("key") == json.loads(json.dumps(key)):
                 print(f"  P3 reference read from {os.path.relpath(cache_path, ROOT)} ({meta['label']})", flush=True)
                 meta["from_cache"] = os.path.relpath(cache_path, ROOT)
+                meta["error_estimate"] = _ref_error_estimate(meta)
                 return z["t"], z["uy"], meta
         except Exception as e:  # a stale or broken file: recompute
             print(f"  (ignoring {cache_path}: {e})")
@@ -324,6 +334,7 @@ def p3_reference(ref_cfg, checks, cache_path=None, read_only=False):
         t2, uy2, w2, fail = run(chk)
         meta["checks"].append(dict(chk, wall_s=w2, failed=fail) if fail else
                               dict(chk, rel_max_diff=float(np.max(np.abs(uy2 - uy_ref)) / scale), wall_s=w2))
+    meta["error_estimate"] = _ref_error_estimate(meta)
     if cache_path:
         np.savez(cache_path, t=t_ref, uy=uy_ref, meta=json.dumps(meta))
     return t_ref, uy_ref, meta
@@ -375,15 +386,26 @@ def pareto(rows):
 
 
 def peer_comparison(rows):
-    """For each peer figure, the cheapest jfvbeam run of P3 with an error at most the peer's."""
+    """For each peer figure, the cheapest (CPU time) jfvbeam run of P3 with an error at most the peer's.
+
+    ``jfvbeam``: any run of the grid; ``jfvbeam_robust``: a run whose configuration (inertia,
+    N, integrator, rho_inf) also stays at or below the error at every smaller dt of the grid
+    (this excludes points where the time error happens to cancel part of the spatial error).
+    """
     out = []
     ok = [r for r in rows if r.get("error") is not None]
+    keys = ("inertia", "N", "integrator", "rho_inf", "dt", "error", "run_s", "cpu_s", "compile_s")
+    cfg = lambda r: (r["inertia"], r["N"], r["integrator"], r["rho_inf"])
     for code, N, dt, err, cpu in PEER_P3:
         cand = [r for r in ok if r["error"] <= err]
-        best = min(cand, key=lambda r: r["run_s"]) if cand else None
+        robust = [r for r in cand if all(q.get("error") is not None and q["error"] <= err
+                                         for q in rows if q.get("rho_inf") is not None and cfg(q) == cfg(r)
+                                         and q["dt"] < r["dt"])]
+        best = min(cand, key=lambda r: r["cpu_s"]) if cand else None
+        rb = min(robust, key=lambda r: r["cpu_s"]) if robust else None
         out.append(dict(peer=code, peer_N=N, peer_dt=dt, peer_error=err, peer_cpu_s=cpu,
-                        jfvbeam=None if best is None else {k: best[k] for k in (
-                            "inertia", "N", "integrator", "rho_inf", "dt", "error", "run_s", "cpu_s", "compile_s")}))
+                        jfvbeam=None if best is None else {k: best[k] for k in keys},
+                        jfvbeam_robust=None if rb is None else {k: rb[k] for k in keys}))
     return out
 
 
@@ -466,6 +488,77 @@ def lu_cost(sizes, max_s=20.0):
             ts.append((time.perf_counter() - t) / k)
         out.append(dict(n=n, lu_ms=1e3 * float(np.median(ts)), per_call=k, repeats=len(ts)))
         print(f"  dense LU n={n}: {out[-1]['lu_ms']:.3g} ms", flush=True)
+    return out
+
+
+def step_breakdown(Ns, k_target_s=0.3):
+    """Cost of the pieces of one Newton iteration of P5 (internal API; None if it changed).
+
+    Times, inside one jitted fori_loop (dispatch amortised): the assembled residual and dense
+    Jacobian (``assembly.residual_and_jacobian`` of the step terms: vmapped jacfwd of every
+    element kernel + scatter into the dense matrix), the residual alone, and the
+    equilibrated dense LU factorisation of the free block.
+    """
+    try:
+        import jax.scipy.linalg as jsl
+        from jfvbeam import assembly, integrators
+        from jfvbeam.analyses import dynamic as dyn
+        from jfvbeam.newton import equilibrate
+        from jfvbeam.state import initial_state
+    except Exception as e:  # internals moved
+        return dict(error=repr(e))
+    out = []
+    for n in Ns:
+        try:
+            model, params, ids = p5_model(n)
+            st = initial_state(params)
+            N = model.n_nodes
+            z3 = jnp.zeros((N, 3))
+            hist = integrators.initial_history(z3, z3, z3, z3)
+            c = integrators.coefficients("ms", 0.6, 1e-3, 1e-3, False)
+            ctx = dyn._Ctx("step", "ms", c, jnp.float64(1e-3))
+            dv = dyn.derive(model, params)
+            lp = dyn.load_amplitudes(model, params, jnp.float64(1e-3))
+            terms = dyn._terms(ctx, model, params, st, hist, lp, dv)
+            free = model.free_dofs
+            z0 = jnp.zeros(model.n_unknowns)
+
+            def loop(body, k):
+                return jax.jit(lambda z: jax.lax.fori_loop(0, k, lambda i, acc: acc + body(z + i * 1e-12), 0.0))
+
+            pieces = {
+                "residual_and_jacobian": lambda z: jnp.sum(assembly.residual_and_jacobian(terms, z)[1][0]),
+                "residual": lambda z: jnp.sum(assembly.residual(terms, z)[0]),
+            }
+            J = assembly.residual_and_jacobian(terms, z0)[1]
+
+            def lu(z):  # as in newton.factor: gather the free block, equilibrate, factorise
+                B = (J + z[0])[jnp.ix_(free, free)]
+                dr, dc = equilibrate(B)
+                return jsl.lu_factor(B * dr[:, None] * dc[None, :])[0][0, 0]
+
+            pieces["equilibrated_lu"] = lu
+            row = dict(N=n, unknowns=int(len(free)))
+            for name, fn in pieces.items():
+                f1 = loop(fn, 1)
+                jax.block_until_ready(f1(z0))
+                t = time.perf_counter()
+                jax.block_until_ready(f1(z0))
+                one = time.perf_counter() - t
+                k = int(max(1, min(500, k_target_s / max(one, 1e-6))))
+                fk = loop(fn, k)
+                jax.block_until_ready(fk(z0))
+                ts = []
+                for _ in range(3):
+                    t = time.perf_counter()
+                    jax.block_until_ready(fk(z0))
+                    ts.append((time.perf_counter() - t) / k)
+                row[name + "_ms"] = 1e3 * float(np.median(ts))
+            out.append(row)
+            print(f"  P5 N={n}: residual+Jacobian {row['residual_and_jacobian_ms']:.3g} ms, residual "
+                  f"{row['residual_ms']:.3g} ms, equilibrated LU {row['equilibrated_lu_ms']:.3g} ms", flush=True)
+        except Exception as e:
+            out.append(dict(N=n, error=repr(e)))
     return out
 
 
@@ -561,7 +654,8 @@ def print_tables(res):
     p3 = res.get("P3")
     if p3:
         ref = p3["reference"]
-        print(f"\nP3 reference: {ref['label']} (max |u_y| = {ref['max_abs_uy']:.6f} m)")
+        print(f"\nP3 reference: {ref['label']} (max |u_y| = {ref['max_abs_uy']:.6f} m; estimated own error "
+              f"{fmt(ref.get('error_estimate'), '.1e')})")
         for f in ref.get("failed_candidates", []):
             print(f"  candidate N={f['N']} dt={f['dt']:g} {f['integrator']} rho={f['rho']} {f['inertia']}: FAILED at "
                   f"t = {f['failed_at_s']:.4g} s")
@@ -574,14 +668,17 @@ def print_tables(res):
               [[r["inertia"], r["N"], r["integrator"], fmt(r.get("rho_inf")), fmt(r["dt"]), fmt(r.get("error"), ".2e"),
                 fmt(r.get("run_s")), fmt(r.get("cpu_s")), fmt(r.get("compile_s"), ".1f"), fmt(r.get("its_per_step"), ".2f")]
                for r in rows])
-        table("P3: cheapest jfvbeam run at or below each peer's error (peers: earlier figures, not rerun)",
-              ["peer", "N", "dt", "error", "CPU s", "jfvbeam config", "error", "run s", "CPU s"],
+        def cfgs(j):
+            return "-" if j is None else f"{j['inertia']} N={j['N']} {j['integrator']} rho={j['rho_inf']} dt={j['dt']:g}"
+
+        table("P3: cheapest jfvbeam run (CPU s) at or below each peer's error (peers: earlier figures, not rerun; "
+              "robust = stays below at every smaller dt)",
+              ["peer", "N", "dt", "error", "CPU s", "jfvbeam", "error", "CPU s", "jfvbeam robust", "error", "CPU s"],
               [[p["peer"], p["peer_N"], fmt(p["peer_dt"]), fmt(p["peer_error"]), fmt(p["peer_cpu_s"]),
-                "-" if p["jfvbeam"] is None else
-                f"{p['jfvbeam']['inertia']} N={p['jfvbeam']['N']} {p['jfvbeam']['integrator']} "
-                f"rho={p['jfvbeam']['rho_inf']} dt={p['jfvbeam']['dt']:g}",
-                fmt(p["jfvbeam"] and p["jfvbeam"]["error"], ".2e"), fmt(p["jfvbeam"] and p["jfvbeam"]["run_s"]),
-                fmt(p["jfvbeam"] and p["jfvbeam"]["cpu_s"])] for p in p3["peer_comparison"]])
+                cfgs(p["jfvbeam"]), fmt(p["jfvbeam"] and p["jfvbeam"]["error"], ".2e"),
+                fmt(p["jfvbeam"] and p["jfvbeam"]["cpu_s"]), cfgs(p["jfvbeam_robust"]),
+                fmt(p["jfvbeam_robust"] and p["jfvbeam_robust"]["error"], ".2e"),
+                fmt(p["jfvbeam_robust"] and p["jfvbeam_robust"]["cpu_s"])] for p in p3["peer_comparison"]])
     if res.get("P5"):
         table("P5 cost per step (ms rho 0.6, dt 1e-3; MBDyn: CPU ms/step, UMFPACK, tests/data/dynamic_timing.csv)",
               ["N", "dofs", "steps", "compile s", "wall ms/step", "CPU ms/step", "its/step", "MBDyn CPU ms/step",
@@ -597,6 +694,14 @@ def print_tables(res):
               ["free unknowns", "LU ms", "P5 wall ms/step", "P5 its/step"],
               [[d["n"], fmt(d["lu_ms"]), fmt(p5.get(d["n"], {}).get("ms_per_step")),
                 fmt(p5.get(d["n"], {}).get("its_per_step"), ".2f")] for d in res["dense_lu"]])
+    if isinstance(res.get("step_breakdown"), list):
+        p5 = {r["N"]: r for r in res.get("P5", []) if r.get("ms_per_step")}
+        table("Where a P5 step goes (pieces timed alone inside jit; a step = ~1 Jacobian + LU and ~2 residuals "
+              "with the default modified Newton)",
+              ["N", "free unknowns", "residual+Jacobian ms", "residual ms", "gather + equilibrate + LU ms", "P5 wall ms/step"],
+              [[r["N"], r.get("unknowns"), fmt(r.get("residual_and_jacobian_ms")), fmt(r.get("residual_ms")),
+                fmt(r.get("equilibrated_lu_ms")), fmt(p5.get(r["N"], {}).get("ms_per_step"))]
+               for r in res["step_breakdown"]])
     if res.get("P6"):
         table("P6 flexible pendulum (ms rho 0.6, dt 1e-3, 2 s; MBDyn N=256 z_tip(2 s) = -0.032499)",
               ["N", "compile s", "z_tip(2 s)", "minus MBDyn256", "MBDyn same N", "max |dz| vs MBDyn", "wall ms/step",
@@ -640,7 +745,7 @@ def plots(res, out, tag, load_note):
                     rr = sorted([r for r in rows if r["integrator"] == kind and r["rho_inf"] == rho and r["N"] == N],
                                 key=lambda r: r["dt"])
                     if rr:
-                        ax.loglog([r["error"] for r in rr], [r["s_per_sim_s"] for r in rr], marker=mk, color=col,
+                        ax.loglog([r["error"] for r in rr], [r["cpu_s"] / P3["t_end"] for r in rr], marker=mk, color=col,
                                   ls="-", lw=1, ms=5, label=f"{kind} rho={rho:g}, N={N}")
             for code, N, dt, err, cpu in PEER_P3:
                 if "PyElastica" in code:
@@ -649,15 +754,21 @@ def plots(res, out, tag, load_note):
                 ax.annotate(f"{code.split()[0]} N={N} dt={dt:g}", (err, cpu), fontsize=7, xytext=(4, 2),
                             textcoords="offset points")
             ax.axvline(2e-3, color="0.6", ls=":", lw=1)
+            est = p3["reference"].get("error_estimate")
+            if est:
+                ax.axvspan(1e-5, 2 * est, color="0.85", zorder=0)
+                ax.text(1.1e-4, 0.03, "below 2x the\nreference's\nown error", fontsize=7, color="0.4",
+                        transform=ax.get_xaxis_transform())
+            ax.set_xlim(1e-4, 5e-2)
             ax.set(xlabel="error: max_k |u_y - u_ref| / max |u_ref|", title=f"{inertia} beam inertia")
             ax.grid(True, which="both", alpha=0.3)
-        axes[0].set_ylabel("run time per simulated second [s] (compile apart)")
+        axes[0].set_ylabel("CPU time per simulated second [s] (compile apart)")
         h, lab = axes[0].get_legend_handles_labels()
         h2, lab2 = axes[1].get_legend_handles_labels()
         seen = dict(zip(lab, h))
         seen.update(dict(zip(lab2, h2)))
         fig.legend(list(seen.values()), list(seen.keys()), loc="center right", fontsize=7)
-        fig.suptitle(f"P3 work-precision (jfvbeam wall time; black: peers' earlier CPU figures, not rerun)\n"
+        fig.suptitle(f"P3 work-precision (jfvbeam process CPU time; black: peers' earlier CPU figures, not rerun)\n"
                      f"measured under load on a shared 2-core machine ({load_note})", fontsize=10)
         fig.tight_layout(rect=(0, 0, 0.82, 0.93))
         f = os.path.join(out, f"p3_work_precision{tag}.png")
@@ -735,13 +846,15 @@ def configs(mode):
     if mode == "all":  # the complete requested grid (about 45 minutes on the busy 2-core machine)
         grid = [(inr, N, kind, DTS) for inr in ("lumped", "consistent") for N in (4, 8, 16) for kind in ("ms", "galpha")]
         return dict(ref=REF, ref_checks=REF_CHECKS, grid=grid, p5_N=[4, 16, 64], p5_probe_N=[128, 256], p5_probe_steps=4,
-                    p6_N=[4, 16, 64], diffrax=dict(N=4, inertia="lumped", t_end=0.2, tols=[(1e-6, 1e-9), (1e-8, 1e-10)]))
+                    breakdown_extra_N=[128, 256], p6_N=[4, 16, 64],
+                    diffrax=dict(N=4, inertia="consistent", t_end=0.2, tols=[(1e-6, 1e-9), (1e-8, 1e-10)]))
     # full (default): every new dt compiles again (~10-35 s each), so the grid is cut to fit 20 minutes
     dts3 = DTS[:3]
     grid = [("lumped", N, "ms", dts3) for N in (4, 8, 16)] + [("consistent", N, "ms", dts3) for N in (4, 8)] + \
            [("consistent", 4, "galpha", dts3)]
-    return dict(ref=REF, ref_checks=REF_CHECKS, grid=grid, p5_N=[4, 16, 64], p5_probe_N=[128, 256], p5_probe_steps=4,
-                p6_N=[4, 16, 64], diffrax=dict(N=4, inertia="lumped", t_end=0.2, tols=[(1e-6, 1e-9)]))
+    return dict(ref=REF, ref_checks=REF_CHECKS, grid=grid, p5_N=[4, 16, 64], p5_probe_N=[256], p5_probe_steps=4,
+                breakdown_extra_N=[128, 256], p6_N=[4, 16, 64],
+                diffrax=dict(N=4, inertia="consistent", t_end=0.2, tols=[(1e-6, 1e-9)]))
 
 
 def main(argv=None):
@@ -774,7 +887,7 @@ def main(argv=None):
             "newton_options_default": dict(nopt._asdict()) if hasattr(nopt, "_asdict") else str(nopt),
             "config": json.loads(json.dumps(cfg)),
             "timing": "first call = trace + compile + run; compile = first call - median run; run = median wall "
-                      "time of repeated jf.simulate calls (3 if < 0.5 s, 2 if < 4 s, else 1) incl. numpy conversion; "
+                      "time of repeated jf.simulate calls (3 if < 0.5 s, 2 if < 2 s, else 1) incl. numpy conversion; "
                       "CPU = process CPU time of the same calls",
         },
         "peer_reference": {"source": PEER_SOURCE, "P3": [dict(zip(("code", "N", "dt", "error", "cpu_s_per_sim_s"), p))
@@ -800,6 +913,7 @@ def main(argv=None):
         res["P5"] = bench_p5(cfg["p5_N"], cfg["p5_probe_N"], cfg["p5_probe_steps"], res["mbdyn_timing"])
         sizes = [r["dofs"] - 6 for r in res["P5"] if r.get("dofs")]  # free unknowns (root clamped)
         res["dense_lu"] = lu_cost(sizes)
+        res["step_breakdown"] = step_breakdown(cfg["p5_N"] + cfg.get("breakdown_extra_N", []))
     if "p6" in parts:
         print("\nP6", flush=True)
         res["P6"] = bench_p6(cfg["p6_N"], res["mbdyn_timing"])

@@ -248,9 +248,6 @@ def run(oscillator, kind, h, rho=0.6, v0=0.1, n=N_OUT):
     return sim.time, sim.position[:, i, 0] - L, sim.velocity[:, i, 0], sim
 
 
-KINDS = ["ms", "galpha", "trapezoidal", "euler"]
-
-
 # ----------------------------------------------------------------------------------------
 # checks of the reference implementations against closed forms (no library involved)
 # ----------------------------------------------------------------------------------------
@@ -384,3 +381,39 @@ def test_period_error(oscillator, kind, rho):
         # known leading coefficients: trapezoidal 1/12, implicit Euler 1/3
         c0 = 1 / 12 if kind != "euler" else 1 / 3
         assert abs(c[0] / c0 - 1.0) < 0.01
+
+
+# ----------------------------------------------------------------------------------------
+# energy of the discrete solution
+# ----------------------------------------------------------------------------------------
+@pytest.mark.parametrize("kind,rho", [("trapezoidal", 1.0), ("galpha", 1.0), ("ms", 1.0), ("ms", 0.6), ("ms", 0.0),
+                                      ("galpha", 0.6)])
+def test_energy_of_linear_oscillator(oscillator, kind, rho):
+    """The library's energies are M v^2 / 2 and k x^2 / 2 (massless middle node, uniform
+    strain); with rho_inf = 1 the trapezoidal rule conserves them exactly on a linear
+    system; ms with rho_inf <= 0.6 dissipates monotonically (its physical energy is
+    non-increasing step by step, as its numpy recurrence shows); generalised-alpha's
+    physical energy is not monotone for rho_inf < 1 (only its average decays)."""
+    v0, wh = 100.0, 0.3
+    h = wh / OMEGA
+    t, x, v, sim = run(oscillator, kind, h, rho=rho, v0=v0)
+    E_exact = 0.5 * M_TIP * v0**2
+    # bookkeeping: kinetic from the tip mass, strain energy of the uniformly strained bar
+    np.testing.assert_allclose(sim.kinetic_energy, 0.5 * M_TIP * v**2, rtol=0, atol=1e-12 * E_exact)
+    np.testing.assert_allclose(sim.strain_energy, 0.5 * K * x**2, rtol=0, atol=1e-10 * E_exact)
+    E = sim.total_energy
+    d = np.diff(E) / E_exact
+    xr, vr = sdof_recurrence(kind, rho, OMEGA, 0.0, h, N_OUT, 0.0, v0)
+    dr = np.diff(0.5 * M_TIP * vr**2 + 0.5 * K * xr**2) / E_exact
+    print(f"{kind} rho={rho}, w h = {wh}: energy after {N_OUT} steps {E[-1] / E_exact:.9f} E0; largest step increase "
+          f"{d.max():.2e} (numpy recurrence {dr.max():.2e})")
+    # round-off on energies of the 0.1 m motion of a 1 m bar: ~ eps x (L / amplitude) x N
+    tol = 10 * N_OUT * np.finfo(float).eps * L / (v0 / OMEGA)
+    if rho == 1.0 and kind != "ms":
+        assert np.max(np.abs(E / E_exact - 1)) < tol
+    if kind == "ms" and rho <= 0.6:
+        assert d.max() < tol
+        assert E[-1] < E[0]
+    if kind == "galpha" and rho < 1:
+        assert dr.max() > 0  # the scheme's own physical energy has increases
+        assert E[-1] < E[0]

@@ -631,8 +631,8 @@ def simulate(model: Model, params: Params, t_end: float, dt: float, *, integrato
     th, tl = o.theta, o.theta_local
     jids = tuple(j for _, _, ids in model.joint_groups for j in ids)
     keep = slice(None)
-    if status != Status.SUCCESS:
-        keep = o.t <= float(carry.t) + 1e-12
+    if status != Status.SUCCESS:  # the scan kept recording the frozen state: drop repeats
+        keep = np.concatenate([[True], np.diff(o.t) > 0])
     return Simulation(
         model=model, time=o.t[keep], position=o.x[keep], rotation=o.R[keep], velocity=o.v[keep],
         angular_velocity=o.w[keep], section_force=th[keep][..., :3], section_moment=th[keep][..., 3:],
