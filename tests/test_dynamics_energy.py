@@ -14,9 +14,11 @@ K[11, 1] = -5774 N), so no quadratic energy is an exact invariant of the semi-di
 equations.  With rho_inf = 1 (no numerical dissipation) the total energy (kinetic +
 strain) then fluctuates by an amount set by the space discretisation, independent of dt
 and the same for the three rho_inf = 1 integrators: that is what these tests measure and
-check.  (With 4 or more elements the rotating free-free beam is worse: a pair of
-high-frequency modes becomes complex, i.e. the semi-discrete system is unstable, and a
-rho_inf = 1 run blows up within ~1 s; see the report.  rho_inf < 1 damps those modes.)
+check.  Two elements keep the linearised spectrum real here.  (It is not always: with
+EI2 = 10, EI3 = 20, GJ = 10 and 4 elements a pair of high-frequency shear modes of the
+tumbling beam becomes complex, i.e. the semi-discrete system is unstable, and a
+rho_inf = 1 run blows up within ~1.2 s; with consistent inertia, whose mass matrix is
+not symmetric, already 3 elements at rest do.  rho_inf < 1 damps those modes.)
 """
 
 from __future__ import annotations

@@ -342,7 +342,7 @@ def test_order_of_accuracy(oscillator, kind, rho, wh0, order):
         errs.append(e)
     errs = np.array(errs)
     p = np.log2(errs[:-1] / errs[1:])
-    print(f"{kind} rho={rho}: w h = {OMEGA * hs}, max error over t <= {T:.2f} s: {errs}, observed orders {p}")
+    print(f"{kind} rho={rho}: w h = {OMEGA * hs}, max error over t <= {T:.3g} s: {errs}, observed orders {p}")
     # the leading error term dominates; the next one is relatively O(w h) (for rho_inf < 1
     # the numerical damping, O((w h)^3), against the O((w h)^2) period error), <= 0.1 at
     # the coarsest step, which moves log2 of an error ratio by <= 0.1 / (2 ln 2) = 0.07

@@ -97,7 +97,7 @@ def tip_in_hub_frame(sim, ids):
 N100 = revolution_step(100, DT)
 
 
-def check_run(sim, ids, dt, n_first, n_last, label):
+def check_run(sim, ids, dt, n_first, n_last, label, save=SAVE):
     """Drive, orthonormality, steadiness; returns the steady hub-frame tip displacement."""
     model = sim.model
     ih = model.node("hub")
@@ -112,12 +112,12 @@ def check_run(sim, ids, dt, n_first, n_last, label):
     assert orth < 1e-12
     assert np.all(np.isfinite(sim.position))
     u = tip_in_hub_frame(sim, ids)
-    k1, k2 = n_first // SAVE, n_last // SAVE
+    k1, k2 = n_first // save, n_last // save
     rel = np.max(np.abs(u[k2] - u[k1])) / abs(u[k2, 0])
     print(f"{label}: hub angle error {err_ang:.1e} rad after {hub_angle(sim.time[-1]) / (2 * np.pi):.1f} revolutions, "
           f"orthonormality {orth:.1e}; hub-frame tip displacement {u[k2]} m; change between revolution "
-          f"{round((k1 * SAVE * dt - T_SPIN / 2) * OMEGA / (2 * np.pi))} and "
-          f"{round((k2 * SAVE * dt - T_SPIN / 2) * OMEGA / (2 * np.pi))}: {rel:.1e} relative; "
+          f"{round((k1 * save * dt - T_SPIN / 2) * OMEGA / (2 * np.pi))} and "
+          f"{round((k2 * save * dt - T_SPIN / 2) * OMEGA / (2 * np.pi))}: {rel:.1e} relative; "
           f"Newton iterations/step {sim.iterations.sum() / sim.steps:.2f}")
     # steady once the spin-up transient is damped (slowest mode, lag at ~111 rad/s, has
     # zeta = c w / 2 = 0.14: 36 e-folds between t = 2 s and revolution 10)
@@ -171,8 +171,9 @@ def test_steady_lag_from_damping_is_second_order(rotor):
 def test_thousand_revolutions(rotor):
     model, params, ids = rotor
     n1000 = revolution_step(1000, DT)
-    save = 10 * SAVE
-    sim = run(rotor, DT, n1000, save)
-    u = check_run(sim, ids, DT, revolution_step(100, DT) - revolution_step(100, DT) % save, n1000, "1000 revolutions")
-    u100 = tip_in_hub_frame(sim, ids)[(revolution_step(100, DT) - revolution_step(100, DT) % save) // save]
+    sim = run(rotor, DT, n1000, SAVE)
+    # hub-frame tip displacement after 100 and after 1000 revolutions
+    u = check_run(sim, ids, DT, N100, n1000, "1000 revolutions")
+    # the same steady state as in the 100-revolution run (same steps, same arithmetic)
+    u100 = tip_in_hub_frame(run(rotor, DT, N100, SAVE), ids)[N100 // SAVE]
     assert np.max(np.abs(u - u100)) / abs(u[0]) < 1e-8
