@@ -23,6 +23,7 @@ class Status(enum.IntEnum):
     NONFINITE = 2  # NaN/inf in residual or update (singular Jacobian, blow-up)
     STEP_TOO_SMALL = 3  # step cutting reached the minimum step
     DIVERGED = 4  # converged steps, but the solution blew up (huge strains, non-finite state)
+    ROTATION_TOO_LARGE = 5  # a node rotation from the reference beyond the differentiable range
 
     def describe(self):
         return {
@@ -32,4 +33,6 @@ class Status(enum.IntEnum):
             3: "step size cut below the minimum without convergence",
             4: "the solution diverged (a section strain above 10, a curvature above 1000 / model size, "
                "or a non-finite state): a physical or numerical instability (try rho_inf < 1 or a smaller step)",
+            5: "a node rotation from the reference exceeds 0.9 pi, beyond the range of the one-increment "
+               "(total-Lagrangian) form used for derivatives",
         }[int(self)]

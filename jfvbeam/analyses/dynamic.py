@@ -28,8 +28,9 @@ import numpy as np
 from .. import assembly, integrators, timefunctions
 from ..elements import beam3, inertia, joints, loads
 from ..errors import SolverError, Status
+from ..implicit import implicit_root, least_squares
 from ..model import LoadParams, Model, Params
-from ..newton import NewtonOptions, dof_weights, equilibrate, newton
+from ..newton import NewtonOptions, NewtonResult, dof_weights, equilibrate, newton
 from ..rotations import rotation_delta_from_g
 from ..state import State, initial_state
 
@@ -367,7 +368,12 @@ def _energy(model, params, st, kin_all, sec_psi, dv: Derived):
 
 
 def _build_run(model: Model, kind: str, opts: NewtonOptions, save_every: int, n_out: int, n_steps: int, max_cuts: int,
-               progress: bool):
+               progress: bool, differentiable: bool = False):
+    """The jitted time loop.  ``differentiable``: fixed steps (no step cuts, whose
+    ``while_loop`` reverse mode cannot cross) and each output interval rematerialised in
+    the backward pass (``jax.checkpoint``), so reverse-mode memory grows with the number of
+    outputs, not of steps.  Each step's Newton solve is differentiated by the implicit
+    function theorem in both cases."""
     free = model.free_dofs
     N, nm = model.n_nodes, model.n_multipliers
     nz = model.n_unknowns
@@ -408,6 +414,23 @@ def _build_run(model: Model, kind: str, opts: NewtonOptions, save_every: int, n_
         reac = jnp.concatenate(reac, 0) if reac else jnp.zeros((0, 6))
         return q, kin, sec, reac, jnp.max(jnp.stack(viol))
 
+    def _residual(theta, z):
+        terms, dead = equations(*theta)
+        return assembly.residual(terms, z)[0] + dead
+
+    def _jacobian(theta, z):
+        terms, dead = equations(*theta)
+        return rj_of(terms, dead)[0](z)[1]
+
+    def _solve(theta, z0):
+        bundle, _, _, _, t = theta
+        rj, r_only = rj_of(*equations(*theta))
+        wr, wq = dof_weights(N, jnp.maximum(force_scale_dyn(bundle, t), 1e-12), L, nm)
+        res = newton(rj, z0, free, wr, wq, opts, r_only)
+        return res.q, (res.status, res.iterations, res.residual_norm)
+
+    solve_step = implicit_root(_residual, _jacobian, _solve, free)
+
     def step(params, carry: _Carry, h, rho, t_stop):
         """Advance by at most ``h`` (cut on failure) until ``t_stop``."""
 
@@ -422,17 +445,15 @@ def _build_run(model: Model, kind: str, opts: NewtonOptions, save_every: int, n_
             hh = jnp.where(last, remaining, h_try)
             c = integrators.coefficients(kind, rho, hh, cr.h_prev, cr.first)
             t_new = jnp.where(last, t_stop, cr.t + hh)
-            terms, dead = equations(params, cr.st, cr.hist, c, t_new)
-            rj, r_only = rj_of(terms, dead)
             # predictor: Taylor expansion of the motion, multipliers from the last step
             hs = cr.hist
             z0 = jnp.concatenate([jnp.concatenate([hh * hs.v + 0.5 * hh * hh * hs.a,
                                                    hh * hs.w + 0.5 * hh * hh * hs.wd], -1).reshape(-1),
                                   cr.z[6 * N:]])
             z0 = jnp.zeros(nz).at[free].set(z0[free])
-            fs = jnp.maximum(force_scale_dyn(params, t_new), 1e-12)
-            wr, wq = dof_weights(N, fs, L, nm)
-            res = newton(rj, z0, free, wr, wq, opts, r_only)
+            zq, (r_status, r_iters, r_norm) = solve_step((params, cr.st, cr.hist, c, t_new),
+                                                         jax.lax.stop_gradient(z0))
+            res = NewtonResult(zq, r_iters, r_status, r_norm, jnp.zeros(()))
             ok = res.status == Status.SUCCESS
             q, kin, sec, reac, viol = post(params, cr.st, cr.hist, c, t_new, res.q)
             new_st = State(
@@ -457,6 +478,9 @@ def _build_run(model: Model, kind: str, opts: NewtonOptions, save_every: int, n_
                                                 cr2.status).astype(jnp.int32))
             return cr2, h_next
 
+        if differentiable:  # one attempt; a failure stops the run with its status
+            carry, _ = body((carry, h))
+            return carry
         carry, _ = jax.lax.while_loop(cond, body, (carry, h))
         return carry
 
@@ -495,11 +519,11 @@ def _build_run(model: Model, kind: str, opts: NewtonOptions, save_every: int, n_
                 return step(params, cr, h, rho, jnp.minimum(carry0.t + (k * save_every + i + 1) * h, t_stop))
 
             carry = jax.lax.fori_loop(0, save_every, one, carry)
-            if progress:
+            if progress and not differentiable:
                 jax.debug.callback(_progress, k + 1, n_out, carry.t, carry.status)
             return carry, record(params, carry, carry.iters - it0)
 
-        carry, outs = jax.lax.scan(chunk, carry0, jnp.arange(n_out))
+        carry, outs = jax.lax.scan(jax.checkpoint(chunk) if differentiable else chunk, carry0, jnp.arange(n_out))
         first = record(params, carry0, jnp.int32(0))
         outs = jax.tree_util.tree_map(lambda a, b: jnp.concatenate([a[None], b]), first, outs)
         return carry, outs
@@ -539,7 +563,7 @@ def _initial(model: Model, kind: str, params: Params, st: State):
     free = model.free_dofs
     A = J[jnp.ix_(free, free)]
     dr, dc = equilibrate(A)
-    sol = jnp.linalg.lstsq(A * dr[:, None] * dc[None, :], -dr * r[free], rcond=1e-12)[0] * dc
+    sol = least_squares(A * dr[:, None] * dc[None, :], -dr * r[free]) * dc
     y = jnp.zeros(nz).at[free].set(sol)
     acc = y[: 6 * N].reshape(N, 6)
     hist = integrators.initial_history(v0, w0, acc[:, :3], acc[:, 3:])
@@ -628,6 +652,69 @@ class Simulation:
         return self.kinetic_energy + self.strain_energy + self.potential_energy
 
 
+def _check_run(integrator, dt, rho_inf, t_end, save_every):
+    """Validate run settings; returns (number of steps, number of outputs after t = 0)."""
+    if integrator not in integrators.KINDS:
+        raise ValueError(f"integrator must be one of {integrators.KINDS}, got {integrator!r}")
+    if not (np.isfinite(dt) and dt > 0):
+        raise ValueError(f"time step dt must be > 0, got {dt}")
+    if not (np.isfinite(rho_inf) and 0.0 <= rho_inf <= 1.0):
+        raise ValueError(f"rho_inf must be in [0, 1], got {rho_inf}")
+    if not (np.isfinite(t_end) and t_end > 0):
+        raise ValueError(f"t_end must be > 0, got {t_end}")
+    if int(save_every) < 1:
+        raise ValueError(f"save_every must be >= 1, got {save_every}")
+    n_steps = int(round(t_end / dt))
+    if abs(n_steps * dt - t_end) > 1e-9 * t_end:
+        raise ValueError(f"t_end = {t_end} is not a whole number of steps dt = {dt}")
+    return n_steps, -(-n_steps // int(save_every))
+
+
+def _runner(model, integrator, newton_options, save_every, n_out, n_steps, max_cuts, progress, differentiable):
+    """``(params, state0, h, rho) -> (final carry, Outputs)``: consistent start, then the loop."""
+    run = _build_run(model, integrator, newton_options, save_every, n_out, n_steps, max_cuts, progress,
+                     differentiable)
+
+    def go(params, st0, h, rho):
+        st, hist, z, out0 = _initial(model, integrator, params, st0)
+        carry0 = _Carry(st, hist, z, jnp.zeros(()), h, jnp.bool_(True), jnp.int32(0), jnp.int32(0),
+                        jnp.int32(0), jnp.int32(0), jnp.zeros(()), *out0)
+        return run(params, carry0, h, rho)
+
+    return go
+
+
+def trajectory(model: Model, params: Params, t_end: float, dt: float, *, integrator: str = "ms",
+               rho_inf: float = 0.6, save_every: int = 1,
+               newton_options: NewtonOptions = NewtonOptions(xtol=1e-10, max_iter=25, jacobian_reuse=1),
+               state: State | None = None):
+    """Time history as traced arrays, differentiable in ``params``: ``(Outputs, status)``.
+
+    The counterpart of :func:`simulate` for ``jax.grad`` / ``jax.jvp`` / ``jax.vmap`` /
+    ``jax.jit`` of a functional of the response (e.g. the RMS of a root moment).  Each
+    step's Newton solution is differentiated by the implicit function theorem; reverse mode
+    runs backwards through the steps, recomputing each output interval from its stored
+    start (``jax.checkpoint``), so memory grows with the number of outputs
+    (``n_steps / save_every``) plus ``save_every`` steps, never with the Newton iterations.
+    Steps are fixed (no step cutting); a failed step freezes the state and sets ``status``
+    (int32 :class:`Status`; 0 = success).  ``Outputs`` fields: ``t`` (T,), ``x`` (T, N, 3),
+    ``R`` (T, N, 3, 3), ``v``, ``w`` (global), ``theta`` (T, E, 2, 6) section forces and
+    moments (global), ``theta_local``, ``reactions`` (T, n_joints, 6), ``kinetic``,
+    ``strain``, ``potential`` energies (J), ``violation``, ``iterations``; T includes t = 0.
+    The Newton default is full Newton (``jacobian_reuse=1``): a reused Jacobian converges to
+    the same solution, but full Newton keeps the tolerance reached per step tighter.
+    """
+    n_steps, n_out = _check_run(integrator, dt, rho_inf, t_end, save_every)
+    key = ("trajectory", integrator, newton_options, int(save_every), n_out, n_steps)
+    go = model._cache.get(key)
+    if go is None:
+        go = model._cache[key] = _runner(model, integrator, newton_options, int(save_every), n_out, n_steps, 0,
+                                         False, True)
+    st0 = initial_state(params) if state is None else state._replace(loads=initial_state(params).loads)
+    carry, outs = go(params, st0, jnp.float64(dt), jnp.float64(rho_inf))
+    return outs, carry.status
+
+
 def simulate(model: Model, params: Params, t_end: float, dt: float, *, integrator: str = "ms", rho_inf: float = 0.6,
              save_every: int = 1, max_cuts: int = 6,
              newton_options: NewtonOptions = NewtonOptions(xtol=1e-10, max_iter=25, jacobian_reuse=4),
@@ -648,33 +735,12 @@ def simulate(model: Model, params: Params, t_end: float, dt: float, *, integrato
     a pre-deformed structure) instead of the built geometry; initial velocities are
     ``params.nodes.velocity`` / ``angular_velocity``.  Outputs include ``t = 0``.
     """
-    if integrator not in integrators.KINDS:
-        raise ValueError(f"integrator must be one of {integrators.KINDS}, got {integrator!r}")
-    if not (np.isfinite(dt) and dt > 0):
-        raise ValueError(f"time step dt must be > 0, got {dt}")
-    if not (np.isfinite(rho_inf) and 0.0 <= rho_inf <= 1.0):
-        raise ValueError(f"rho_inf must be in [0, 1], got {rho_inf}")
-    if not (np.isfinite(t_end) and t_end > 0):
-        raise ValueError(f"t_end must be > 0, got {t_end}")
-    if int(save_every) < 1:
-        raise ValueError(f"save_every must be >= 1, got {save_every}")
-    n_steps = int(round(t_end / dt))
-    if abs(n_steps * dt - t_end) > 1e-9 * t_end:
-        raise ValueError(f"t_end = {t_end} is not a whole number of steps dt = {dt}")
-    n_out = -(-n_steps // int(save_every))
+    n_steps, n_out = _check_run(integrator, dt, rho_inf, t_end, save_every)
     key = ("dynamic", integrator, newton_options, int(save_every), n_out, n_steps, int(max_cuts), bool(progress))
     fns = model._cache.get(key)
     if fns is None:
-        run = _build_run(model, integrator, newton_options, int(save_every), n_out, n_steps, int(max_cuts),
-                         bool(progress))
-
-        def go(params, st0, h, rho):
-            st, hist, z, out0 = _initial(model, integrator, params, st0)
-            carry0 = _Carry(st, hist, z, jnp.zeros(()), h, jnp.bool_(True), jnp.int32(0), jnp.int32(0),
-                            jnp.int32(0), jnp.int32(0), jnp.zeros(()), *out0)
-            return run(params, carry0, h, rho)
-
-        fns = model._cache[key] = jax.jit(go)
+        fns = model._cache[key] = jax.jit(_runner(model, integrator, newton_options, int(save_every), n_out, n_steps,
+                                                  int(max_cuts), bool(progress), False))
     st0 = initial_state(params) if state is None else state._replace(loads=initial_state(params).loads)
     carry, outs = fns(params, st0, jnp.float64(dt), jnp.float64(rho_inf))
     status = Status(int(carry.status))

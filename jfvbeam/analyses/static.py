@@ -91,6 +91,24 @@ def joint_reactions(model: Model, params: Params, state: State, multipliers):
     return jnp.concatenate(out, 0)
 
 
+def static_force_scale(model: Model, params: Params, start: LoadParams | None = None):
+    """Force scale (N) of a static problem: applied loads, weight and centrifugal loads."""
+    fs = force_scale(model, params.loads)
+    if start is not None:
+        fs = jnp.maximum(fs, force_scale(model, start))
+    if (model.has_gravity or params.frame is not None) and model.has_inertia:
+        from .dynamic import node_bodies, volume_masses
+
+        tot = jnp.sum(node_bodies(model, params)[1].mass)
+        if model.beam_inertia == "consistent":
+            tot = tot + jnp.sum(volume_masses(params, model).w_mass)
+        if model.has_gravity:
+            fs = jnp.maximum(fs, tot * jnp.linalg.norm(params.gravity))
+        if params.frame is not None:  # centrifugal load scale
+            fs = jnp.maximum(fs, tot * jnp.sum(params.frame.omega**2) * model.length_scale)
+    return fs
+
+
 class _PathResult(NamedTuple):
     state: State
     status: jnp.ndarray
@@ -112,17 +130,7 @@ def _static_path(model: Model, opts: NewtonOptions, max_steps: int):
 
     def run(params: Params, state: State, dlam0, min_dlam):
         start, target = state.loads, params.loads
-        fs = jnp.maximum(force_scale(model, start), force_scale(model, target))
-        if (model.has_gravity or params.frame is not None) and model.has_inertia:
-            from .dynamic import node_bodies, volume_masses
-
-            tot = jnp.sum(node_bodies(model, params)[1].mass)
-            if model.beam_inertia == "consistent":
-                tot = tot + jnp.sum(volume_masses(params, model).w_mass)
-            if model.has_gravity:
-                fs = jnp.maximum(fs, tot * jnp.linalg.norm(params.gravity))
-            if params.frame is not None:  # centrifugal load scale
-                fs = jnp.maximum(fs, tot * jnp.sum(params.frame.omega**2) * model.length_scale)
+        fs = static_force_scale(model, params, start)
         wr, wq = dof_weights(N, fs, model.length_scale, nm)
 
         def cond(c):
@@ -285,3 +293,108 @@ def solve_linear_static(model: Model, params: Params) -> StaticSolution:
         sections=section_forces(sec, model.beam_arclength),
         status=Status.SUCCESS,
     )
+
+
+# ----------------------------------------------------------------------------------------
+# differentiable equilibrium
+# ----------------------------------------------------------------------------------------
+class Equilibrium(NamedTuple):
+    """A static equilibrium as traced arrays (for ``jax.grad`` / ``jvp`` / ``vmap``).
+
+    ``state``: the configuration; ``multipliers``: joint multipliers; ``sections``: the
+    beam section report at the evaluation points (``theta`` (E, 2, 6) global internal
+    forces and moments, N and N m; ``theta_local`` in the section frames; ``psi`` strains
+    and curvatures), or None without beams; ``status``: a :class:`Status` code (int32, 0 on
+    success; one bad member of a ``vmap`` batch does not affect the others).
+    """
+
+    state: State
+    multipliers: jnp.ndarray
+    sections: object
+    status: jnp.ndarray
+
+
+ROTATION_LIMIT = 0.9 * np.pi  # node rotations from the reference above this are refused
+
+
+def _total_increment(model: Model, params: Params, st: State, multipliers):
+    """Unknowns that take the stress-free reference to ``st`` in one increment."""
+    from ..rotations import g_from_rotation, rotvec_from_rotation
+
+    dR = jnp.einsum("nij,nkj->nik", st.R, params.nodes.orientation)
+    q = jnp.concatenate([st.x - params.nodes.position, g_from_rotation(dR)], -1)
+    angle = jnp.max(jnp.linalg.norm(rotvec_from_rotation(dR), axis=-1), initial=0.0)
+    z = jnp.concatenate([q.reshape(-1), multipliers])
+    return jnp.zeros(model.n_unknowns).at[model.free_dofs].set(z[model.free_dofs]), angle
+
+
+def _equilibrium_root(model: Model, opts: NewtonOptions):
+    """IFT-differentiable root of the total-Lagrangian residual (reference -> solution)."""
+    from ..implicit import implicit_root
+
+    N, nz, nm = model.n_nodes, model.n_unknowns, model.n_multipliers
+
+    def reference(params):
+        return initial_state(params)._replace(loads=params.loads)
+
+    def residual(params, z):
+        st0 = reference(params)
+        r, _ = assembly.residual(_terms(model, params, st0, params.loads), z)
+        return r + assembly.dead_load_vector(model, params.loads, nz)
+
+    def jacobian(params, z):
+        return _rj(model, params, reference(params), params.loads)(z)[1]
+
+    def solver(params, z0):
+        wr, wq = dof_weights(N, static_force_scale(model, params), model.length_scale, nm)
+        res = newton(_rj(model, params, reference(params), params.loads), z0, model.free_dofs, wr, wq, opts)
+        return res.q, res.status
+
+    return implicit_root(residual, jacobian, solver, model.free_dofs), reference
+
+
+def equilibrium(model: Model, params: Params, *, steps: int = 1, min_step: float = 1e-6, max_steps: int = 10_000,
+                newton_options: NewtonOptions = NewtonOptions()) -> Equilibrium:
+    """Nonlinear static equilibrium under ``params.loads``, differentiable in ``params``.
+
+    A traceable counterpart of :func:`solve_static` for use inside ``jax.grad``, ``jax.jvp``,
+    ``jax.vmap`` and ``jax.jit``: nothing is raised, a status is returned.  The solution is
+    reached along the same incremental (updated-Lagrangian) path as :func:`solve_static`,
+    then re-converged in one increment from the stress-free reference; derivatives come
+    from the implicit function theorem on that total-Lagrangian residual (one extra
+    linear solve), exact for every parameter, reference geometry included.  Node
+    rotations must stay below 0.9 pi from the reference (status ``ROTATION_TOO_LARGE``
+    otherwise).
+    """
+    key = ("static", newton_options, int(max_steps))
+    path = model._cache.get(("static-path",) + key[1:])
+    if path is None:
+        path = model._cache[("static-path",) + key[1:]] = _static_path(model, newton_options, int(max_steps))
+    rkey = ("equilibrium-root", newton_options)
+    if rkey not in model._cache:
+        model._cache[rkey] = _equilibrium_root(model, newton_options)
+    root, reference = model._cache[rkey]
+    frozen = jax.lax.stop_gradient(params)
+    out = path(frozen, initial_state(frozen), jnp.float64(1.0 / int(steps)), jnp.float64(min_step))
+    z0, angle = _total_increment(model, frozen, out.state, out.multipliers)
+    z, status = root(params, z0)
+    status = jnp.where(out.status != Status.SUCCESS, out.status, status)
+    status = jnp.where(angle > ROTATION_LIMIT, Status.ROTATION_TOO_LARGE, status).astype(jnp.int32)
+    st0 = reference(params)
+    N = model.n_nodes
+    sec = None
+    if model.n_beams:
+        _, auxs = assembly.residual(_terms(model, params, st0, params.loads)[:1], z)
+        sec = auxs[0]
+    st = advance(st0, z[: 6 * N].reshape(N, 6), sec, params.loads)
+    return Equilibrium(st, z[6 * N:], sec, status)
+
+
+def check(status, what: str = "static solve"):
+    """Raise :class:`SolverError` unless every entry of ``status`` (a batch) is SUCCESS."""
+    s = np.atleast_1d(np.asarray(status))
+    bad = np.flatnonzero(s != Status.SUCCESS)
+    if bad.size:
+        i = int(bad[0])
+        where = f" (batch member {i}, {bad.size} of {s.size} failed)" if s.size > 1 else ""
+        raise SolverError(f"{what} failed{where}: {Status(int(s[i])).describe()}")
