@@ -177,3 +177,92 @@ def solve_modes(model: Model, params: Params, state=None, n_modes: int | None = 
     R = np.asarray(st.R)
     labels = tuple(_label(s, R, model.length_scale) for s in shapes)
     return ModalResult(wn / (2 * np.pi), zeta, lam_all, shapes, labels, model.node_ids)
+
+
+# ----------------------------------------------------------------------------------------
+# differentiable eigenvalues
+# ----------------------------------------------------------------------------------------
+def _reduction_structure(model: Model, M, K):
+    """Static (numpy) data of the reduction: free dof sets, null-space basis of the
+    constraints at the linearisation point, and which reduced dofs carry mass."""
+    free = model.free_dofs
+    n6 = 6 * model.n_nodes
+    qf, mf = free[free < n6], free[free >= n6]
+    M, K = np.asarray(M), np.asarray(K)
+    if mf.size:
+        _, sv, Vt = np.linalg.svd(K[np.ix_(mf, qf)])
+        T0 = Vt[int(np.sum(sv > 1e-10 * max(sv.max(), 1e-300))):].T
+    else:
+        T0 = np.eye(qf.size)
+    md = np.abs(np.diag(T0.T @ M[np.ix_(qf, qf)] @ T0))
+    massive = md > 1e-12 * md.max()
+    return qf, mf, T0, np.flatnonzero(massive), np.flatnonzero(~massive)
+
+
+def eigenvalues(model: Model, params: Params, state: State | None = None, multipliers=None, *,
+                n_modes: int | None = None, structure=None):
+    """Complex eigenvalues ``lambda`` (1/s) of the linearised model, one per mode
+    (``Im >= 0``), sorted by ``|lambda|``: traced, differentiable in ``params`` (and in the
+    state), batchable with ``vmap``.
+
+    Natural frequency ``|lambda| / 2 pi`` (Hz), damping ratio ``-Re lambda / |lambda|``.
+    The reduction is that of :func:`solve_modes`: clamped dofs removed, joints by a basis
+    of the constraints' null space (kept exact under perturbation by projecting a fixed
+    basis, ``T = (I - B^+ B) T0``), massless dofs statically condensed.  Derivatives are
+    the eigenvalue sensitivities of the non-symmetric pencil (left and right
+    eigenvectors, through ``jnp.linalg.eigvals``); they are undefined where two
+    eigenvalues coincide (e.g. equal flap and chord frequencies of a symmetric section).
+    ``structure``: the static reduction data, computed once per model from concrete
+    parameters (pass ``eigen_structure(model, params)`` when calling under ``jit``/``vmap``).
+    CPU only (``eigvals`` has no GPU kernel in JAX).
+    """
+    if not model.has_inertia:
+        raise ValueError("modal analysis needs inertia: give the sections mass or add bodies")
+    st = initial_state(params) if state is None else state
+    lam0 = jnp.zeros(model.n_multipliers) if multipliers is None else multipliers
+    M, C, K = linearize(model, params, st, lam0)
+    if structure is None:
+        structure = eigen_structure(model, params, state, multipliers)
+    qf, mf, T0, a, b = structure
+    Mq, Cq, Kq = (A[jnp.ix_(qf, qf)] for A in (M, C, K))
+    T = jnp.asarray(T0)
+    if mf.size:
+        B = K[jnp.ix_(mf, qf)]
+        T = T - B.T @ jnp.linalg.solve(B @ B.T, B @ T)
+    Mr, Cr, Kr = (T.T @ A @ T for A in (Mq, Cq, Kq))
+    if b.size:  # static condensation of massless dofs
+        S = jnp.zeros((Mr.shape[0], a.size)).at[a, np.arange(a.size)].set(1.0)
+        S = S.at[b].set(-jnp.linalg.solve(Kr[jnp.ix_(b, b)], Kr[jnp.ix_(b, a)]))
+        Mr, Cr, Kr = (S.T @ A @ S for A in (Mr, Cr, Kr))
+    n = Mr.shape[0]
+    if model.has_damping or model.has_aero or params.frame is not None:
+        MiK, MiC = jnp.linalg.solve(Mr, Kr), jnp.linalg.solve(Mr, Cr)
+        A = jnp.block([[jnp.zeros((n, n)), jnp.eye(n)], [-MiK, -MiC]])
+        lam = jnp.linalg.eigvals(A)
+    else:
+        mu = jnp.linalg.eigvals(jnp.linalg.solve(Mr, Kr))
+        lam = 1j * jnp.sqrt(mu.astype(complex))
+        lam = jnp.where(lam.imag < 0, -lam, lam)
+    key = jnp.where(lam.imag >= -1e-9 * jnp.max(jnp.abs(lam)), jnp.abs(lam), jnp.inf)
+    order = jnp.argsort(jax.lax.stop_gradient(key))
+    return lam[order][: n if n_modes is None else n_modes]
+
+
+def eigen_structure(model: Model, params: Params, state: State | None = None, multipliers=None):
+    """The static reduction data of :func:`eigenvalues` at concrete ``params``."""
+    if any(isinstance(x, jax.core.Tracer) for x in jax.tree_util.tree_leaves((params, state, multipliers))):
+        raise TypeError("eigenvalues() under jit/vmap/grad needs structure=eigen_structure(model, params) "
+                        "computed beforehand from concrete parameters")
+    fn = model._cache.get("linearize")
+    if fn is None:
+        fn = model._cache["linearize"] = jax.jit(lambda p, s, m: linearize(model, p, s, m))
+    st = initial_state(params) if state is None else state
+    lam = jnp.zeros(model.n_multipliers) if multipliers is None else multipliers
+    M, _, K = fn(params, st, lam)
+    return _reduction_structure(model, M, K)
+
+
+def natural_frequencies(lam):
+    """Natural frequencies (Hz) and damping ratios of eigenvalues ``lam`` (1/s)."""
+    wn = jnp.abs(lam)
+    return wn / (2 * jnp.pi), -lam.real / jnp.where(wn > 0, wn, 1.0)
