@@ -235,12 +235,18 @@ def eigenvalues(model: Model, params: Params, state: State | None = None, multip
         S = S.at[b].set(-jnp.linalg.solve(Kr[jnp.ix_(b, b)], Kr[jnp.ix_(b, a)]))
         Mr, Cr, Kr = (S.T @ A @ S for A in (Mr, Cr, Kr))
     n = Mr.shape[0]
+    # shift-invert about a small negative shift: the low modes, the ones of interest, are
+    # then the largest eigenvalues and come out to full relative precision (plain M^-1 K
+    # loses (w_max / w)^2 of it); the shift keeps K - sigma M regular with rigid modes
+    norm = lambda A: jnp.max(jnp.sum(jnp.abs(A), 1))
+    sigma = -1e-8 * jax.lax.stop_gradient(norm(Kr) / norm(Mr))
     if model.has_damping or model.has_aero or params.frame is not None:
         MiK, MiC = jnp.linalg.solve(Mr, Kr), jnp.linalg.solve(Mr, Cr)
         A = jnp.block([[jnp.zeros((n, n)), jnp.eye(n)], [-MiK, -MiC]])
-        lam = jnp.linalg.eigvals(A)
+        s = -jnp.sqrt(-sigma)
+        lam = s + 1.0 / jnp.linalg.eigvals(jnp.linalg.solve(A - s * jnp.eye(2 * n), jnp.eye(2 * n)))
     else:
-        mu = jnp.linalg.eigvals(jnp.linalg.solve(Mr, Kr))
+        mu = sigma + 1.0 / jnp.linalg.eigvals(jnp.linalg.solve(Kr - sigma * Mr, Mr))
         lam = 1j * jnp.sqrt(mu.astype(complex))
         lam = jnp.where(lam.imag < 0, -lam, lam)
     key = jnp.where(lam.imag >= -1e-9 * jnp.max(jnp.abs(lam)), jnp.abs(lam), jnp.inf)
