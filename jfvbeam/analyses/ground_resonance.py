@@ -156,6 +156,23 @@ def eigenvalues(Omega, gr: GroundResonanceModel):
     return np.linalg.eigvals(state_matrix(float(Omega), _np(gr), np))
 
 
+def _state_matrices(speeds, g):
+    """``A`` (len(speeds), 2m, 2m) (numpy): ``C`` and ``K`` are polynomials of degree 1 and
+    2 in ``Omega``, so three evaluations give them all."""
+    M, C0, K0 = coleman_matrices(0.0, g, np)
+    _, Cp, Kp = coleman_matrices(1.0, g, np)
+    _, _, Km = coleman_matrices(-1.0, g, np)
+    C1, K1, K2 = Cp - C0, 0.5 * (Kp - Km), 0.5 * (Kp + Km) - K0
+    Om = np.asarray(speeds, float)[:, None, None]
+    m = M.shape[0]
+    Minv = np.linalg.inv(M)
+    A = np.zeros((Om.shape[0], 2 * m, 2 * m))
+    A[:, :m, m:] = np.eye(m)
+    A[:, m:, :m] = -Minv @ (K0 + Om * K1 + Om**2 * K2)
+    A[:, m:, m:] = -Minv @ (C0 + Om * C1)
+    return A
+
+
 @jax.custom_jvp
 def _max_real(Omega, gr):
     return jnp.asarray(eigenvalues(Omega, gr).real.max())
@@ -249,30 +266,35 @@ def _refine(g, a, b, w_ref, undamped, xtol):
     return root, unstable_frequency(root, g)[1]
 
 
+@jax.jit
+def _q_undamped(Om, gr, v, w):
+    M, C, K = coleman_matrices(Om, gr)
+    return jnp.real(v.conj() @ ((K - w**2 * M + 1j * w * C) @ v))
+
+
+@jax.jit
+def _q_damped(Om, gr, v, wl):
+    return jnp.real(wl @ state_matrix(Om, gr) @ v / (wl @ v))
+
+
 def _boundary_sensitivity(g, Omega, w, undamped):
-    """Real function ``q(Omega, gr)`` with frozen modal vectors whose first derivatives are
-    those of the boundary condition (``mu`` or ``sigma``) at the boundary point."""
+    """``(q, vectors)``: a real function ``q(Omega, gr, *vectors)`` with frozen modal vectors
+    whose first derivatives are those of the boundary condition (``mu`` or ``sigma``) at the
+    boundary point."""
     if undamped:
         M, C, K = coleman_matrices(Omega, g, np)
         H = K - w**2 * M + 1j * w * C
         H = 0.5 * (H + H.conj().T)
         mu, V = np.linalg.eigh(H)
-        v = V[:, int(np.argmin(np.abs(mu)))]
-
-        def q(Om, gg):
-            M_, C_, K_ = coleman_matrices(Om, gg)
-            return jnp.real(v.conj() @ ((K_ - w**2 * M_ + 1j * w * C_) @ v))
-        return q
+        return _q_undamped, (jnp.asarray(V[:, int(np.argmin(np.abs(mu)))]), jnp.asarray(w))
     A = state_matrix(Omega, g, np)
     lam, V = np.linalg.eig(A)
     k = int(np.argmin(np.abs(lam - 1j * w)))
-    v = V[:, k]
     lamL, W = np.linalg.eig(A.T)
-    wl = W[:, int(np.argmin(np.abs(lamL - lam[k])))]
+    return _q_damped, (jnp.asarray(V[:, k]), jnp.asarray(W[:, int(np.argmin(np.abs(lamL - lam[k])))]))
 
-    def q(Om, gg):
-        return jnp.real(wl @ state_matrix(Om, gg) @ v / (wl @ v))
-    return q
+
+_dq_dOmega = {f: jax.jit(jax.grad(f, 0)) for f in (_q_undamped, _q_damped)}
 
 
 def _solve_range(g, cfg):
@@ -285,7 +307,7 @@ def _solve_range(g, cfg):
     if Omega_max is None:
         Omega_max = 4.0 * float(w_hub.max())
     speeds = np.linspace(Omega_max / n_scan, Omega_max, n_scan)
-    lams = [eigenvalues(om, g) for om in speeds]
+    lams = np.linalg.eigvals(_state_matrices(speeds, g))
     if tol is None:
         tol = 1e-6 * float(w_hub.max()) if und else 0.0
     sig = np.array([lam.real.max() for lam in lams])
@@ -339,9 +361,9 @@ def _range_jvp(cfg, primals, tangents):
         if not np.isfinite(Om):
             dots.append(jnp.zeros(()))
             continue
-        q = _boundary_sensitivity(g, Om, w, und)
-        q_Om = jax.grad(q, 0)(jnp.asarray(Om), gf)
-        _, q_dot = jax.jvp(lambda gg: q(jnp.asarray(Om), gg), (gf,), (dgr,))
+        q, vecs = _boundary_sensitivity(g, Om, w, und)
+        q_Om = _dq_dOmega[q](jnp.asarray(Om), gf, *vecs)
+        _, q_dot = jax.jvp(lambda gg: q(jnp.asarray(Om), gg, *vecs), (gf,), (dgr,))
         dots.append(-q_dot / q_Om)
     z = jnp.zeros(())
     return jnp.array([lo, hi, w_lo, w_hi, peak]), jnp.stack([dots[0], dots[1], z, z, z])
@@ -420,7 +442,13 @@ def prepare_support(model, params, hub, rotor_nodes, shaft=(1.0, 0.0, 0.0), axes
     excl = {model.node(n) for n in rotor_nodes}
     nodes = [i for i in range(model.n_nodes) if i not in excl and i not in set(model.clamped_nodes.tolist())]
     q = np.concatenate([6 * i + np.arange(6) for i in nodes])
-    _, _, K = (np.asarray(a) for a in jax.jit(lambda p: linearize(model, p))(params))
+    istracer = lambda a: isinstance(a, jax.core.Tracer)  # noqa: E731
+    if any(istracer(a) for a in jax.tree_util.tree_leaves((params.nodes, params.joints))):
+        raise ValueError("prepare_support: the constraint null space needs concrete positions, orientations and "
+                         "joint data (derivatives with respect to the geometry are not supported)")
+    # the constraint rows depend on the geometry only: traced stiffness or mass leaves are replaced by ones
+    pc = jax.tree_util.tree_map(lambda a: jnp.ones(a.shape, a.dtype) if istracer(a) else a, params)
+    _, _, K = (np.asarray(a) for a in jax.jit(lambda p: linearize(model, p))(pc))
     n6 = 6 * model.n_nodes
     Bm = K[n6:, :n6]
     other = np.setdiff1d(np.arange(n6), q)
@@ -475,22 +503,29 @@ def rotor_from_bodies(model, params, hub, blade_roots, shaft=(1.0, 0.0, 0.0), la
     hinge at each node, lag axis along ``shaft``): mass, first moment along the radial
     direction, inertia about the lag axis, hinge offset from the shaft through the hub
     node (pure jnp in ``params``; the blades must be alike, checked when concrete)."""
-    a = jnp.asarray(shaft, float) / np.linalg.norm(shaft)
-    bn = list(np.asarray(model.body_nodes))
-    x = params.nodes.position
-    xh = x[model.node(hub)]
-    vals = []
-    for root in blade_roots:
-        i = model.node(root)
-        k = bn.index(i)
-        R = params.nodes.orientation[i]
-        r = x[i] - xh
-        r = r - (r @ a) * a
-        e = jnp.linalg.norm(r)
-        d = R.T @ (r / e)  # radial direction, node frame
-        al = R.T @ a  # lag axis, node frame
-        vals.append(jnp.stack([params.bodies.mass[k], params.bodies.S[k] @ d, al @ params.bodies.J[k] @ al, e]))
-    vals = jnp.stack(vals)
+    key = ("ground_resonance_rotor", hub, tuple(blade_roots), tuple(np.asarray(shaft, float).tolist()))
+    fn = model._cache.get(key)
+    if fn is None:
+        a = jnp.asarray(shaft, float) / np.linalg.norm(shaft)
+        bn = list(np.asarray(model.body_nodes))
+        nodes = [model.node(r) for r in blade_roots]
+        bodies = [bn.index(i) for i in nodes]
+
+        def values(p):
+            x = p.nodes.position
+            out = []
+            for i, k in zip(nodes, bodies):
+                R = p.nodes.orientation[i]
+                r = x[i] - x[model.node(hub)]
+                r = r - (r @ a) * a
+                e = jnp.linalg.norm(r)
+                d = R.T @ (r / e)  # radial direction, node frame
+                al = R.T @ a  # lag axis, node frame
+                out.append(jnp.stack([p.bodies.mass[k], p.bodies.S[k] @ d, al @ p.bodies.J[k] @ al, e]))
+            return jnp.stack(out)
+
+        fn = model._cache[key] = jax.jit(values)
+    vals = fn(params)
     if not isinstance(vals, jax.core.Tracer):
         v = np.asarray(vals)
         if np.max(np.abs(v - v[0])) > 1e-9 * np.abs(v[0]).max():
