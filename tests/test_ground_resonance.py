@@ -172,6 +172,32 @@ def test_damped_boundary_is_the_zero_crossing_and_its_derivatives():
     assert abs(float(gC[1, 1]) / float(fd) - 1) < 1e-6
 
 
+def test_damping_in_both_rotor_and_support_is_needed():
+    """Coleman / Deutsch: lag damping alone leaves the coalescence unstable, support damping
+    alone destabilises the regressing lag mode (a negative-energy mode for nu < 1) at every
+    speed below the range; enough of both removes the instability."""
+    lo0 = float(G.unstable_range(_model()).lo)
+    for cl in (10.0, 1e3, 1e4):
+        assert float(G.max_real_part(lo0 * 1.2, _model(cl=cl))) > 0
+    rng = G.unstable_range(_model(C=((500.0, 0.0), (0.0, 500.0))))
+    assert float(rng.lo) == 0.0 and float(G.max_real_part(0.3 * lo0, _model(C=((500.0, 0.0), (0.0, 500.0))))) > 0
+    with pytest.raises(ValueError, match="no unstable speed"):
+        G.unstable_range(_model(C=((5e3, 0.0), (0.0, 5e3)), cl=3e3), Omega_max=300.0)
+
+
+def test_max_real_part_derivatives_against_finite_differences():
+    gr = _model(M=((90.0, 0.0), (0.0, 120.0)), K=((1.3e5, 0.0), (0.0, 2.6e5)), C=((300.0, 0.0), (0.0, 500.0)),
+                cl=400.0, kl=300.0)
+    Om = 40.0
+    d_Om, d_c = jax.grad(lambda o, c: G.max_real_part(o, gr._replace(rotor=gr.rotor._replace(lag_damping=c))),
+                         (0, 1))(Om, 400.0)
+    h = 1e-4
+    fd_Om = (float(G.max_real_part(Om + h, gr)) - float(G.max_real_part(Om - h, gr))) / (2 * h)
+    f = lambda c: float(G.max_real_part(Om, gr._replace(rotor=gr.rotor._replace(lag_damping=c))))  # noqa: E731
+    fd_c = (f(400.0 + 1e-2) - f(400.0 - 1e-2)) / 2e-2
+    assert abs(float(d_Om) / fd_Om - 1) < 1e-7 and abs(float(d_c) / fd_c - 1) < 1e-7
+
+
 # -- (b), (d) the windmill ---------------------------------------------------------------
 
 @pytest.fixture(scope="module")

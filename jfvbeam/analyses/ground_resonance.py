@@ -78,8 +78,9 @@ import jax.numpy as jnp
 import numpy as np
 
 __all__ = ["Rotor", "Support", "GroundResonanceModel", "coleman_matrices", "state_matrix", "eigenvalues",
-           "max_real_part", "unstable_frequency", "hub_frequencies", "unstable_range", "UnstableRange", "support_from_model",
-           "rotor_from_bodies", "from_windmill", "scale_beam_stiffness", "SupportReduction"]
+           "max_real_part", "unstable_frequency", "hub_frequencies", "unstable_range", "UnstableRange",
+           "SupportReduction", "prepare_support", "support_from_model", "rotor_from_bodies", "windmill_support",
+           "from_windmill", "scale_beam_stiffness"]
 
 _J = np.array([[0.0, -1.0], [1.0, 0.0]])
 
@@ -111,6 +112,8 @@ class Support(NamedTuple):
 
 
 class GroundResonanceModel(NamedTuple):
+    """The support and the rotor: the pytree that :func:`unstable_range` differentiates."""
+
     support: Support
     rotor: Rotor
 
@@ -331,6 +334,8 @@ def _solve_range(g, cfg):
         lam = lams[i_in]
         w_ref = float(abs(lam[np.argmax(lam.real)].imag))
         a = speeds[i_out] if i_out >= 0 else 1e-3 * speeds[0]
+        if i_out < 0 and eigenvalues(a, g).real.max() > tol:
+            return 0.0, np.nan  # unstable down to rest
         a, b = sorted((a, speeds[i_in]))
         return _refine(g, a, b, w_ref, und, 1e-13 * b)
 
@@ -358,7 +363,7 @@ def _range_jvp(cfg, primals, tangents):
     gf = _as_float(gr)
     dots = []
     for Om, w in ((lo, w_lo), (hi, w_hi)):
-        if not np.isfinite(Om):
+        if not np.isfinite(Om) or Om == 0.0:
             dots.append(jnp.zeros(()))
             continue
         q, vecs = _boundary_sensitivity(g, Om, w, und)
@@ -370,8 +375,8 @@ def _range_jvp(cfg, primals, tangents):
 
 
 class UnstableRange(NamedTuple):
-    """``lo``, ``hi``: boundary speeds rad/s (jnp scalars, differentiable; ``hi = inf``
-    for a range still open at the end of the scan); ``frequency_lo``, ``frequency_hi``:
+    """``lo``, ``hi``: boundary speeds rad/s (jnp scalars, differentiable; ``lo = 0``,
+    ``hi = inf`` for a range open at either end of the scan); ``frequency_lo``, ``frequency_hi``:
     the fixed-frame frequency (rad/s) of the coalescing / crossing mode at each boundary,
     and ``peak``: the largest growth rate (1/s) on the scan inside the range (these three
     carry no derivative: zero tangents)."""
@@ -394,7 +399,10 @@ def unstable_range(gr: GroundResonanceModel, Omega_max=None, around=None, n_scan
     the zero crossing of ``max Re lambda`` with damping.  ``lo``/``hi`` are
     differentiable with respect to ``gr`` (implicit function theorem, module docstring;
     forward and reverse mode, not under ``jax.jit``).  No unstable speed raises
-    ``ValueError``.
+    ``ValueError``; a range still unstable at ``1e-3`` of the first scan speed has
+    ``lo = 0`` (support damping without lag damping destabilises the regressing lag mode
+    of a soft in-plane rotor at every speed, weakly at low speed), one still open at
+    ``Omega_max`` has ``hi = inf`` (both with zero derivative).
     """
     cfg = (None if Omega_max is None else float(Omega_max), None if around is None else float(around), int(n_scan),
            None if tol is None else float(tol))
