@@ -381,3 +381,78 @@ def test_vmap_dynamic_equals_loop(dynamic):
     fb = np.asarray(sweep(f, stack(members)))
     for i, q in enumerate(members):
         np.testing.assert_allclose(fb[i], np.asarray(f(q)), rtol=1e-12, atol=1e-14)
+
+
+SHARDED = r'''
+import os
+os.environ["XLA_FLAGS"] = "--xla_force_host_platform_device_count=2"
+import jax, numpy as np
+import jfvbeam as jf
+from jfvbeam.analyses.static import equilibrium
+from jfvbeam.sweeps import stack, sweep
+assert len(jax.devices()) == 2
+b = jf.ModelBuilder()
+ids = b.add_beam_line("c", (0, 0, 0), (1, 0, 0), 2, jf.Section.from_constants(1e6, 5e5, 5e5, 50.0, 100.0, 120.0))
+b.add_clamp(ids[0])
+b.add_force(ids[-1], force=(0.0, 3.0, 5.0))
+m, p = b.build()
+tip = m.node(ids[-1])
+f = lambda q: equilibrium(m, q).state.x[tip]
+members = [p._replace(beams=p.beams._replace(stiffness=p.beams.stiffness * c)) for c in (0.6, 0.9, 1.2, 1.5, 2.0)]
+out = sweep(f, stack(members))
+assert len(out.sharding.device_set) == 2, out.sharding
+single = jax.jit(f)
+err = max(float(np.max(np.abs(np.asarray(out[i]) - np.asarray(single(q))))) for i, q in enumerate(members))
+print("max difference", err)
+assert err <= 1e-12
+'''
+
+
+def test_sweep_shards_over_devices():
+    """Two (virtual) CPU devices: the batch (5 members, padded to 6) is split across both
+    and equals one-at-a-time solves."""
+    import subprocess
+    import sys
+
+    r = subprocess.run([sys.executable, "-c", SHARDED], capture_output=True, text=True, timeout=600)
+    assert r.returncode == 0, r.stdout + r.stderr
+
+
+def test_static_aeroelastic_gradient_against_finite_differences():
+    """A flexible wing in a wind at 6 degrees (static aeroelastic twist and bending):
+    derivatives with respect to the aerodynamic data (chord, twist, air density, wind,
+    the airfoil table's coefficients) against finite differences, both modes."""
+    b = jf.ModelBuilder()
+    ids = b.add_beam_line("w", (0.0, 0.0, 0.0), (2.0, 0.0, 0.0), 2, jf.Section.from_constants(1e7, 1e6, 1e6, 60.0, 300.0, 3e3))
+    b.add_clamp(ids[0])
+    for j in range(2):
+        b.add_aero_beam(("a", j), ("w", "beam", j), chord=0.3, ac_offset=0.03, twist=0.02 * j)
+    a = np.deg2rad(6.0)
+    b.set_air(1.225, wind=12.0 * np.array([0.0, -np.cos(a), np.sin(a)]))
+    m, p = b.build()
+    tip = m.node(ids[-1])
+    f = jax.jit(lambda p: jnp.concatenate([equilibrium(m, p).state.x[tip] - p.nodes.position[tip],
+                                           equilibrium(m, p).sections.theta[0, 0, 3:]]))
+    ab = p.aero.beams
+    d0 = zeros_like(p)
+    table = jax.tree_util.tree_map(lambda t: jnp.asarray(RNG.standard_normal(np.shape(t))) * 0.02 if
+                                   jnp.issubdtype(jnp.asarray(t).dtype, jnp.floating) else jnp.zeros_like(t), ab.table)
+    z = jax.tree_util.tree_map(jnp.zeros_like, ab)
+    dirs = {
+        "chord": z._replace(chord=ab.chord * 0.3),
+        "twist": z._replace(twist=jnp.full_like(ab.twist, 0.02)),
+        "rho": z._replace(rho=ab.rho * 0.2),
+        "table": z._replace(table=table),
+    }
+    for name, dab in dirs.items():
+        dp = d0._replace(aero=d0.aero._replace(beams=dab))
+        fw = np.asarray(jax.jvp(f, (p,), (dp,))[1])
+        rv = rev_dot(f, p, dp)
+        err = fd_best(f, p, dp, fw)
+        print(f"aero {name}: finite differences {err:.2e}")
+        assert np.max(np.abs(fw)) > 0
+        assert err < 1e-6
+        assert np.max(np.abs(fw - rv)) <= 1e-10 * np.max(np.abs(fw))
+    dp = d0._replace(aero=d0.aero._replace(wind=jnp.array([0.0, -1.0, 0.5])))
+    fw = np.asarray(jax.jvp(f, (p,), (dp,))[1])
+    assert fd_best(f, p, dp, fw) < 1e-6

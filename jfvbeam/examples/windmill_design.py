@@ -137,7 +137,7 @@ def optimise_tower_stiffness(omega=30.0, margin=1.1, branch="above", rho=100.0, 
     return DesignResult(float(np.exp(x)), float(r.lo), float(r.hi), g, lam, n_eval, history)
 
 
-def time_domain_check(scale, omega=30.0, t_end=4.0, dt=0.005, rho_inf=0.6, fit_from=0.3):
+def time_domain_check(scale, omega=30.0, t_end=6.0, dt=0.005, rho_inf=0.6, fit_from=0.3):
     """Growth rate (:class:`~jfvbeam.analyses.stability.GrowthRate`, 1/s) of the hub's
     in-plane whirl of the windmill with the tower stiffness times ``scale`` at ``omega``
     rad/s, in vacuo (as :func:`~jfvbeam.examples.windmill.run_case`: blade 1 perturbed by
