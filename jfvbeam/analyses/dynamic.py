@@ -368,7 +368,7 @@ def _energy(model, params, st, kin_all, sec_psi, dv: Derived):
 
 
 def _build_run(model: Model, kind: str, opts: NewtonOptions, save_every: int, n_out: int, n_steps: int, max_cuts: int,
-               progress: bool, differentiable: bool = False):
+               progress: bool, differentiable: bool = False, checkpoint: bool = True):
     """The jitted time loop.  ``differentiable``: fixed steps (no step cuts, whose
     ``while_loop`` reverse mode cannot cross) and each output interval rematerialised in
     the backward pass (``jax.checkpoint``), so reverse-mode memory grows with the number of
@@ -523,7 +523,7 @@ def _build_run(model: Model, kind: str, opts: NewtonOptions, save_every: int, n_
                 jax.debug.callback(_progress, k + 1, n_out, carry.t, carry.status)
             return carry, record(params, carry, carry.iters - it0)
 
-        carry, outs = jax.lax.scan(jax.checkpoint(chunk) if differentiable else chunk, carry0, jnp.arange(n_out))
+        carry, outs = jax.lax.scan(jax.checkpoint(chunk) if differentiable and checkpoint else chunk, carry0, jnp.arange(n_out))
         first = record(params, carry0, jnp.int32(0))
         outs = jax.tree_util.tree_map(lambda a, b: jnp.concatenate([a[None], b]), first, outs)
         return carry, outs
@@ -670,10 +670,11 @@ def _check_run(integrator, dt, rho_inf, t_end, save_every):
     return n_steps, -(-n_steps // int(save_every))
 
 
-def _runner(model, integrator, newton_options, save_every, n_out, n_steps, max_cuts, progress, differentiable):
+def _runner(model, integrator, newton_options, save_every, n_out, n_steps, max_cuts, progress, differentiable,
+            checkpoint=True):
     """``(params, state0, h, rho) -> (final carry, Outputs)``: consistent start, then the loop."""
     run = _build_run(model, integrator, newton_options, save_every, n_out, n_steps, max_cuts, progress,
-                     differentiable)
+                     differentiable, checkpoint)
 
     def go(params, st0, h, rho):
         st, hist, z, out0 = _initial(model, integrator, params, st0)
@@ -687,7 +688,7 @@ def _runner(model, integrator, newton_options, save_every, n_out, n_steps, max_c
 def trajectory(model: Model, params: Params, t_end: float, dt: float, *, integrator: str = "ms",
                rho_inf: float = 0.6, save_every: int = 1,
                newton_options: NewtonOptions = NewtonOptions(xtol=1e-10, max_iter=25, jacobian_reuse=1),
-               state: State | None = None):
+               state: State | None = None, checkpoint: bool = True):
     """Time history as traced arrays, differentiable in ``params``: ``(Outputs, status)``.
 
     The counterpart of :func:`simulate` for ``jax.grad`` / ``jax.jvp`` / ``jax.vmap`` /
@@ -701,15 +702,16 @@ def trajectory(model: Model, params: Params, t_end: float, dt: float, *, integra
     ``R`` (T, N, 3, 3), ``v``, ``w`` (global), ``theta`` (T, E, 2, 6) section forces and
     moments (global), ``theta_local``, ``reactions`` (T, n_joints, 6), ``kinetic``,
     ``strain``, ``potential`` energies (J), ``violation``, ``iterations``; T includes t = 0.
-    The Newton default is full Newton (``jacobian_reuse=1``): a reused Jacobian converges to
+    ``checkpoint=False`` stores every step for the backward pass instead (faster, memory
+    growing with the number of steps).  The Newton default is full Newton (``jacobian_reuse=1``): a reused Jacobian converges to
     the same solution, but full Newton keeps the tolerance reached per step tighter.
     """
     n_steps, n_out = _check_run(integrator, dt, rho_inf, t_end, save_every)
-    key = ("trajectory", integrator, newton_options, int(save_every), n_out, n_steps)
+    key = ("trajectory", integrator, newton_options, int(save_every), n_out, n_steps, bool(checkpoint))
     go = model._cache.get(key)
     if go is None:
         go = model._cache[key] = _runner(model, integrator, newton_options, int(save_every), n_out, n_steps, 0,
-                                         False, True)
+                                         False, True, bool(checkpoint))
     st0 = initial_state(params) if state is None else state._replace(loads=initial_state(params).loads)
     carry, outs = go(params, st0, jnp.float64(dt), jnp.float64(rho_inf))
     return outs, carry.status
