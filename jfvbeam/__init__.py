@@ -12,21 +12,31 @@ _os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
 from . import _config  # noqa: E402,F401  (float64, compilation cache)
 from . import rotations, timefunctions
-from .analyses.dynamic import Simulation, simulate
-from .analyses.modal import ModalResult, linearize, solve_modes
+from .analyses.dynamic import Simulation, simulate, trajectory
+from .analyses.modal import ModalResult, eigen_structure, eigenvalues, linearize, natural_frequencies, solve_modes
 from .analyses.buckling import BucklingResult, solve_buckling
-from .analyses.static import evaluate, solve_linear_static, solve_static
+from .analyses.static import Equilibrium, equilibrium, evaluate, solve_linear_static, solve_static
 from .errors import ModelError, SolverError, Status
 from .model import Model, ModelBuilder, Params, RotatingFrame, scale_loads, set_load, with_rotating_frame
 from .newton import NewtonOptions
 from .results import SectionForces, StaticSolution
 from .sections import MassProperties, Section, stiffness_from_constants
 from .state import State, initial_state
+from .sweeps import stack, sweep, unstack
 
 __all__ = [
     "rotations",
     "timefunctions",
     "simulate",
+    "trajectory",
+    "equilibrium",
+    "Equilibrium",
+    "eigenvalues",
+    "eigen_structure",
+    "natural_frequencies",
+    "stack",
+    "unstack",
+    "sweep",
     "solve_modes",
     "linearize",
     "ModalResult",
