@@ -71,11 +71,10 @@ def test_damping_law_is_E_only(bar):
 
 @pytest.mark.parametrize("kind,rho", [
     ("ms", 0.6),
-    # known defect (next session): the least-squares initial accelerations give a massless
-    # (static) node zero acceleration, so generalised-alpha's algorithmic-acceleration
-    # history starts inconsistent and the static mid node of the damped bar carries a
-    # decaying start-up transient of ~1e-7 of the amplitude; ms (trapezoidal start) is exact
-    pytest.param("galpha", 0.6, marks=pytest.mark.xfail(strict=True, reason="galpha start-up transient on massless dofs")),
+    # generalised-alpha needs the massless mid node's initial acceleration (from the time
+    # derivative of its equilibrium, dynamic._massless_rows): without it the algorithmic
+    # accelerations start inconsistent, a start-up transient of ~1e-7 of the amplitude
+    ("galpha", 0.6),
 ])
 @pytest.mark.parametrize("zeta", [0.05, 0.5])
 def test_decay_rate_and_history(bar, kind, rho, zeta):

@@ -546,6 +546,30 @@ def _progress(k, n, t, status):
 # ----------------------------------------------------------------------------------------
 # initial conditions
 # ----------------------------------------------------------------------------------------
+def _massless_rows(model: Model, params: Params, st: State, J, rhs):
+    """Replace the (empty) acceleration equations of massless node dofs by the time
+    derivative of their equilibrium, ``C_b q'' = -K_b q'`` (damped: viscoelastic rows),
+    or ``K_b q'' = 0`` (undamped), with the Jacobians ``K``, ``C`` at ``t = 0``.  Without
+    this the least-squares start gives them zero acceleration, and generalised-alpha's
+    algorithmic-acceleration history starts inconsistent (a start-up transient).
+    Terms quadratic in the velocities (``dK/dt q'``) and multiplier rates are neglected."""
+    from .modal import linearize
+
+    n6 = 6 * model.n_nodes
+    M, C, K = linearize(model, params, st)
+    qd = jnp.concatenate([params.nodes.velocity, params.nodes.angular_velocity], -1).reshape(-1)
+    rowmax = lambda A: jnp.max(jnp.abs(A[:n6, :n6]), axis=1)
+    mM, mC = rowmax(M), rowmax(C)
+    massless = mM <= 1e-12 * jnp.max(mM)
+    damped = mC > 1e-12 * jnp.maximum(jnp.max(mC), 1e-300)
+    alt = jnp.where(damped[:, None], C[:n6], K[:n6])  # rows over all unknowns
+    alt_rhs = jnp.where(damped, -K[:n6, :n6] @ qd, 0.0)
+    # in the residual's sign convention (J = -M on the inertial rows): -alt y = -alt_rhs
+    J = J.at[:n6].set(jnp.where(massless[:, None], -alt, J[:n6]))
+    rhs = rhs.at[:n6].set(jnp.where(massless, -alt_rhs, rhs[:n6]))
+    return J, rhs
+
+
 def _initial(model: Model, kind: str, params: Params, st: State):
     """Consistent initial accelerations and multipliers (least squares over free dofs)."""
     N, nz = model.n_nodes, model.n_unknowns
@@ -561,9 +585,12 @@ def _initial(model: Model, kind: str, params: Params, st: State):
     r, J, _ = assembly.residual_and_jacobian(terms, y0)
     r = r + dead
     free = model.free_dofs
+    rhs = -r
+    if kind == "galpha":  # its algorithmic accelerations need those of massless dofs too
+        J, rhs = _massless_rows(model, params, st, J, rhs)
     A = J[jnp.ix_(free, free)]
     dr, dc = equilibrate(A)
-    sol = least_squares(A * dr[:, None] * dc[None, :], -dr * r[free]) * dc
+    sol = least_squares(A * dr[:, None] * dc[None, :], dr * rhs[free]) * dc
     y = jnp.zeros(nz).at[free].set(sol)
     acc = y[: 6 * N].reshape(N, 6)
     hist = integrators.initial_history(v0, w0, acc[:, :3], acc[:, 3:])
