@@ -200,7 +200,7 @@ def _reduction_structure(model: Model, M, K):
 
 
 def eigenvalues(model: Model, params: Params, state: State | None = None, multipliers=None, *,
-                n_modes: int | None = None, structure=None):
+                n_modes: int | None = None, structure=None, shapes: bool = False):
     """Complex eigenvalues ``lambda`` (1/s) of the linearised model, one per mode
     (``Im >= 0``), sorted by ``|lambda|``: traced, differentiable in ``params`` (and in the
     state), batchable with ``vmap``.
@@ -214,7 +214,9 @@ def eigenvalues(model: Model, params: Params, state: State | None = None, multip
     eigenvalues coincide (e.g. equal flap and chord frequencies of a symmetric section).
     ``structure``: the static reduction data, computed once per model from concrete
     parameters (pass ``eigen_structure(model, params)`` when calling under ``jit``/``vmap``).
-    CPU only (``eigvals`` has no GPU kernel in JAX).
+    CPU only (``eigvals`` has no GPU kernel in JAX).  ``shapes=True`` also returns the
+    mode shapes (k, N, 6) (real parts, largest entry 1; not differentiated: for
+    identifying modes, e.g. to track the first torsion mode through a design change).
     """
     if not model.has_inertia:
         raise ValueError("modal analysis needs inertia: give the sections mass or add bodies")
@@ -244,14 +246,28 @@ def eigenvalues(model: Model, params: Params, state: State | None = None, multip
         MiK, MiC = jnp.linalg.solve(Mr, Kr), jnp.linalg.solve(Mr, Cr)
         A = jnp.block([[jnp.zeros((n, n)), jnp.eye(n)], [-MiK, -MiC]])
         s = -jnp.sqrt(-sigma)
-        lam = s + 1.0 / jnp.linalg.eigvals(jnp.linalg.solve(A - s * jnp.eye(2 * n), jnp.eye(2 * n)))
+        inv = jnp.linalg.solve(A - s * jnp.eye(2 * n), jnp.eye(2 * n))
+        lam = s + 1.0 / jnp.linalg.eigvals(inv)
     else:
-        mu = sigma + 1.0 / jnp.linalg.eigvals(jnp.linalg.solve(Kr - sigma * Mr, Mr))
+        inv = jnp.linalg.solve(Kr - sigma * Mr, Mr)
+        mu = sigma + 1.0 / jnp.linalg.eigvals(inv)
         lam = 1j * jnp.sqrt(mu.astype(complex))
         lam = jnp.where(lam.imag < 0, -lam, lam)
     key = jnp.where(lam.imag >= -1e-9 * jnp.max(jnp.abs(lam)), jnp.abs(lam), jnp.inf)
-    order = jnp.argsort(jax.lax.stop_gradient(key))
-    return lam[order][: n if n_modes is None else n_modes]
+    order = jnp.argsort(jax.lax.stop_gradient(key))[: n if n_modes is None else n_modes]
+    if not shapes:
+        return lam[order]
+    # eigenvectors of the same (frozen) matrix, matched to the eigenvalues by value
+    mu_v, V = jnp.linalg.eig(jax.lax.stop_gradient(inv))
+    ls = jax.lax.stop_gradient(lam[order])
+    mu_sel = 1.0 / (ls - s) if inv.shape[0] == 2 * n else 1.0 / (ls.imag**2 - sigma)
+    pick = jnp.argmin(jnp.abs(mu_v[None, :] - mu_sel[:, None]), axis=1)
+    Tn = jax.lax.stop_gradient(T if not b.size else T @ S)
+    phys = Tn @ V[:n, pick]
+    big = jnp.take_along_axis(phys, jnp.argmax(jnp.abs(phys), axis=0)[None], 0)
+    phys = (phys / jnp.where(jnp.abs(big) > 0, big, 1.0)).real
+    out = jnp.zeros((phys.shape[1], 6 * model.n_nodes)).at[:, qf].set(phys.T)
+    return lam[order], out.reshape(-1, model.n_nodes, 6)
 
 
 def eigen_structure(model: Model, params: Params, state: State | None = None, multipliers=None):
