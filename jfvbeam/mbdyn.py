@@ -921,17 +921,17 @@ class _Deck:
                     pass
                 block = None
                 continue
-            if block is None:
-                raise _err(st.line, f"statement '{st.raw}' outside any block is not supported by jfvbeam")
-            if st.desc == "reference":
+            if st.desc == "reference":  # allowed anywhere, like set
                 self.do_reference(st)
                 continue
-            if st.desc in ("drivecaller",):
+            if st.desc == "drivecaller":
                 self.do_drive_caller(st)
                 continue
             if st.desc == "constitutivelaw":
                 self.do_constitutive_law(st)
                 continue
+            if block is None:
+                raise _err(st.line, f"statement '{st.raw}' outside any block is not supported by jfvbeam")
             getattr(self, "blk_" + block)(st)
         if block is not None:
             raise _err(self.statements[-1].line if self.statements else 1, f"block '{block}' is not closed")
@@ -1323,7 +1323,7 @@ class _Deck:
         c = _Cursor(self, st)
         line = c.line
         label = c.integer("a joint label")
-        if label in self.joints or any(j[1] == label for j in self.pending_joints):
+        if label in self.joints or any(j["label"] == label for j in self.pending_joints):
             raise _err(line, f"joint {label} already defined")
         kind, a = c.word("a joint type")
         if kind == "clamp":
@@ -1480,9 +1480,9 @@ class _Deck:
         c = _Cursor(self, st)
         line = c.line
         label = c.integer(f"a {st.desc} label")
-        key = (st.desc, label)
+        key = label  # forces and couples share MBDyn's force label space
         if key in self.loads:
-            raise _err(line, f"{st.desc} {label} already defined")
+            raise _err(line, f"{st.desc} {label}: force label {label} already defined")
         kind, a = c.word("absolute / follower")
         if kind not in ("absolute", "follower"):
             raise _err(a.line, f"{st.desc} type '{a.text}' is not supported by jfvbeam (only absolute and follower "
