@@ -477,10 +477,6 @@ class _Cursor:
             raise _err(line, f"'{self.st.raw}': reference {label} is undefined")
         return "reference", self.deck.refs[label]
 
-    def _other(self, kind, other):
-        if other is None:
-            raise self.err(f"'{self.st.raw}': 'reference, {kind}' is meaningless here")
-
     def pos_abs(self, rf=_GLOBAL):
         kind, ref = self.ref()
         if kind in ("global", "unknown"):
@@ -833,8 +829,7 @@ class MBDynModel:
 # ----------------------------------------------------------------------------------------
 _IGNORED_PROBLEM = {
     "derivativestolerance", "derivativesmaxiterations", "derivativescoefficient", "linearsolver", "threads",
-    "output", "abortafter", "nonlinearsolver", "modify residual test", "modifyresidualtest", "solver",
-    "realtime", "print", "outputmeter", "timestepcontrol_none",
+    "output", "abortafter", "nonlinearsolver", "modifyresidualtest", "realtime", "print", "outputmeter",
 }
 _IGNORED_CONTROL = {
     "defaultorientation", "defaultoutput", "outputfrequency", "outputprecision", "outputresults", "print",
@@ -873,7 +868,7 @@ class _Deck:
         self.gravity = None
         self.problem_name = None
         self.static_model = False
-        self.t0, self.tf, self.dt = 0.0, None, None
+        self.t0, self.tf, self.dt, self.dt_line = 0.0, None, None, 1
         self.method, self.rho = "ms", 0.6
         self.max_it, self.tol = 20, (1e-6, 0.0)
         self.eigen = None
@@ -1047,6 +1042,7 @@ class _Deck:
                 raise _err(st.line, "'final time: forever' is not supported by jfvbeam")
             self.tf = c.real("the final time")
         elif d == "timestep":
+            self.dt_line = st.line
             self.dt = c.real("the time step")
             if not self.dt > 0:
                 raise _err(st.line, f"time step must be > 0, got {self.dt}")
@@ -1115,9 +1111,11 @@ class _Deck:
                 eig["lower"] = c.real("a frequency")
             elif c.is_kw("upper frequency limit"):
                 eig["upper"] = c.real("a frequency")
-            elif c.is_kw("use lapack", "use arpack", "use jdqz", "use external"):
-                if c.peek_text() is not None and c.is_number():
-                    pass
+            elif c.is_kw("use lapack"):
+                pass
+            elif c.is_kw("use arpack", "use jdqz"):  # their numeric settings
+                while c.is_number():
+                    c.real()
             elif c.is_kw("output eigenvectors", "output geometry", "output matrices", "output full matrices",
                          "output sparse matrices", "balance"):
                 if c.is_kw("no", "permute", "scale", "all"):
@@ -1437,7 +1435,7 @@ class _Deck:
         (n1, f1, o1, Rp1, Rr1), (n2, f2, o2, Rp2, Rr2) = ends
         P1, P2 = f1.x + f1.R @ o1, f2.x + f2.R @ o2
         Fp1, Fp2, Fr1, Fr2 = f1.R @ Rp1, f2.R @ Rp2, f1.R @ Rr1, f2.R @ Rr2
-        if pdrv is not None and any(np.any(v != 0) for v, _ in pdrv):
+        if pdrv is not None and any(np.any(v != 0) and d.const != 0.0 for v, d in pdrv):
             raise _err(line, f"{what}: imposed relative displacements are not supported by jfvbeam (drive must be null)")
         if any(pl) and np.linalg.norm(P1 - P2) > 1e-9 * max(1.0, np.linalg.norm(P1)):
             raise _err(line, f"{what}: the joint points of the two nodes do not coincide; jfvbeam needs a consistent "
@@ -1460,11 +1458,10 @@ class _Deck:
                 if not rl[daxis]:
                     raise _err(line, f"{what}: the orientation drive acts about an inactive axis")
                 dtype = rtype[daxis]
-                drive = self.scaled_tf(d, float(v[daxis]), line, what)
-        if any(t == "velocity" for i, t in enumerate(rtype) if rl[i] and (drive is None or i != daxis)):
-            pass  # a zero relative angular velocity keeps the initial relative orientation: a lock
-        if drive is not None and sum(rl) == 3 and dtype == "angle":
-            pass
+                drive = self.scaled_tf(d, float(v[daxis]))
+        # an undriven 'angular velocity' status keeps the initial relative orientation: a lock
+        if drive is not None and self.static_model and drive.kind != "constant":
+            raise _err(line, f"{what}: a time-varying joint drive in a static problem is not supported by jfvbeam")
         # one frame for both kinds of lock
         if 0 < sum(pl) < 3 and (0 < sum(rl) < 3 or drive is not None) and np.max(np.abs(Fp1 - Fr1)) > 1e-9:
             raise _err(line, f"{what}: different position and rotation orientations with partial locks of both "
@@ -1566,7 +1563,7 @@ class _Deck:
             vec = c.vec3()
         return [(vec, self.drive(c))]
 
-    def scaled_tf(self, d, s, line, what):
+    def scaled_tf(self, d, s):
         from .timefunctions import TimeFunction, constant
 
         if d.tf is None:
@@ -1693,7 +1690,7 @@ class _Deck:
                 b = None
             drv = jd["drive"]
             if drv is not None:
-                drv = self.scaled_tf(_Drive(None, drv, None, ""), sign, line, "")
+                drv = self.scaled_tf(_Drive(None, drv, None, ""), sign)
             jid = ("joint", label)
             with self.at(line):
                 self.b.add_joint(jid, a, b, position=jd["P"], frame=jd["F"], position_lock=jd["pl"],
@@ -1712,6 +1709,9 @@ class _Deck:
         if not self.tf > self.t0:
             raise _err(self.statements[-1].line, f"final time {self.tf} is not after the initial time {self.t0}")
         n_steps = int(round((self.tf - self.t0) / self.dt))
+        if abs(n_steps * self.dt - (self.tf - self.t0)) > 1e-9 * (self.tf - self.t0):
+            raise _err(self.dt_line, f"time step {self.dt} does not divide the interval from {self.t0} to {self.tf} into "
+                                     f"whole steps (jfvbeam ends exactly at the final time)")
         try:
             model, params = self.b.build(beam_inertia="lumped")
         except ModelError as e:

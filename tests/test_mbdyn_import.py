@@ -400,6 +400,7 @@ REFUSED = [
          match="beam 1 already defined"),
     dict(nodes="\tstructural: 4, static, 2., 0., 0., matr, 1., 0., 0., 0., 2., 0., 0., 0., 1., null, null;",
          marker="matr", match="not a proper orthonormal rotation"),
+    dict(problem="\ttime step: 0.3;", marker="0.3", match="does not divide the interval"),
     dict(problem="\tfinal time: forever;", marker="forever", match="'final time: forever' is not supported"),
     dict(elements="\tforce: 1, absolute, 7, position, null, 0., 0., 1., const, 1.;", marker="absolute, 7",
          match="structural node 7 is not defined"),
