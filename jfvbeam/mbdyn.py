@@ -739,7 +739,8 @@ class MBDynModel:
     ``model``, ``params``: the built jfvbeam model.  ``nodes``: MBDyn structural node label
     -> jfvbeam node id (the label itself); ``beams``, ``bodies``, ``joints``, ``loads``:
     element label -> jfvbeam id(s) (``loads`` maps a ``force`` / ``couple`` label to a
-    tuple of load ids; ``joints`` maps a clamp label to its node).  ``problem``:
+    tuple of load ids, one per component of a ``component`` drive, suffixed "x"/"y"/"z";
+    ``joints`` maps a clamp label to its node).  ``problem``:
     "dynamic", "static" or "eigenanalysis"; ``initial_time``, ``final_time``, ``time_step``
     (s), ``method`` (jfvbeam integrator name), ``rho_inf``, ``max_iterations``,
     ``tolerance`` (MBDyn's residual and solution tolerances, informative: jfvbeam's own
@@ -1505,7 +1506,7 @@ class _Deck:
                 tf = None
             else:
                 amp, tf = 1.0, d.tf
-            lid = (st.desc, label) if len(comps) == 1 else (st.desc, label, k)
+            lid = (st.desc, label) if len(comps) == 1 else (st.desc, label, "xyz"[int(np.argmax(np.abs(vec)))])
             with self.at(line):
                 self.b.add_force(n, force=amp * force, couple=amp * couple, follower=follower, load_id=lid,
                                  time_function=tf)

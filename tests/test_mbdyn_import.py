@@ -438,3 +438,43 @@ def test_lexical_errors():
         mbdyn.load("set: real pi2 = 2 * pii;\n")
     with pytest.raises(mbdyn.MBDynImportError, match=r"^line 2: .*'L' is a const variable"):
         mbdyn.load("set: const real L = 1.;\nset: L = 2.;\n")
+
+
+def test_named_drives_laws_and_other_forms():
+    """``drive caller`` / ``constitutive law`` definitions used by ``reference``, component
+    and piecewise-linear drives, sine drives, ``ifndef``, rotation-vector and Euler 3-1-3
+    orientations, a revolute rotation joint, a static problem folding the drives' final values."""
+    text = make(
+        problem="set: ifndef real K = 2.;\nset: ifndef real K = 3.;\n\tmax iterations: 7;",
+        control="\tmodel: static;",
+        nodes="\tstructural: 4, static, 1.25, 0., 0., vector, 0., 0., pi / 2, null, null;\n"
+              "\tstructural: 5, static, 1.5, 0., 0., euler313, pi / 2, 0., 0., null, null;",
+        law="reference, 7",
+        elements="\tjoint: 2, revolute rotation, 3, 4;\n"
+                 "\tbeam3: 2, 3, reference, global, 1., 0., 0., 4, null, 5, null, eye, reference, 7, same, same;\n"
+                 "\tforce: 1, follower, 5, position, null, component, reference, 3, null, "
+                 "piecewise linear, 3, 0., 0., 0.5, 2., 1., K;\n"
+                 "\tcouple: 2, absolute, 3, 1., 1., 1., sine, 0., pi, 0.5, forever, 1.;",
+    ).replace("begin: nodes;", "drive caller: 3, ramp, K, 0., forever, 0.;\n"
+                                "constitutive law: 7, 6, linear elastic generic, diag, 1e7, 1e7, 1e7, 1e3, 1e3, 1e3;\n"
+                                "begin: nodes;")
+    m = mbdyn.load(text)
+    assert m.variables["K"] == 2.0 and m.problem == "static" and m.max_iterations == 7 and m.n_steps == 100
+    R4, R5 = np.asarray(m.params.nodes.orientation)[3:5]
+    np.testing.assert_allclose(R4, Rz(np.pi / 2), atol=1e-15)
+    np.testing.assert_allclose(R5, Rz(np.pi / 2), atol=1e-15)
+    np.testing.assert_allclose(np.asarray(m.params.beams.stiffness)[1, 0], np.diag([1e7, 1e7, 1e7, 1e3, 1e3, 1e3]))
+    np.testing.assert_allclose(np.asarray(m.params.beams.offset)[1, 0], [0, 0, 0], atol=1e-15)
+    # static problem: each load at its drive's final value (t = 1): ramp K t = 2, table 2,
+    # sine 1 + 0.5 sin(pi) = 1
+    np.testing.assert_allclose(np.asarray(m.params.loads.follower), [[2.0, 0, 0, 0, 0, 0], [0, 0, 2.0, 0, 0, 0]])
+    np.testing.assert_allclose(np.asarray(m.params.loads.dead), [[0, 0, 0, 1.0, 1.0, 1.0]], atol=1e-15)
+    assert m.loads == {1: (("force", 1, "x"), ("force", 1, "z")), 2: (("couple", 2),)}
+    (kind, nodes, ids), = m.model.joint_groups
+    assert not any(kind.pos_lock) and kind.rot == "axis" and ids == (("joint", 2),)
+    # the same deck as a dynamic problem keeps the drives as time functions
+    m = mbdyn.load(text.replace("\tmodel: static;", ""))
+    kinds = {(c, k) for c, k, _ in m.model.load_time_groups}
+    assert kinds == {("follower", "ramp"), ("follower", "table"), ("dead", "sine")}
+    np.testing.assert_allclose(np.asarray(m.params.load_time[[k for _, k, _ in m.model.load_time_groups]
+                                                             .index("ramp")])[0], [0, 1, 0, 2])
