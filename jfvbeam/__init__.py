@@ -11,7 +11,7 @@ import os as _os
 _os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
 from . import _config  # noqa: E402,F401  (float64, compilation cache)
-from . import rotations, timefunctions
+from . import mbdyn, rotations, timefunctions
 from .analyses.dynamic import Simulation, simulate, trajectory
 from .analyses.modal import ModalResult, eigen_structure, eigenvalues, linearize, natural_frequencies, solve_modes
 from .analyses.buckling import BucklingResult, solve_buckling
@@ -26,6 +26,7 @@ from .sweeps import stack, sweep, unstack
 
 __all__ = [
     "rotations",
+    "mbdyn",
     "timefunctions",
     "simulate",
     "trajectory",
