@@ -508,15 +508,17 @@ def _build_run(model: Model, kind: str, opts: NewtonOptions, save_every: int, n_
         return Outputs(carry.t, st.x, st.R, hist.v, hist.w, carry.theta, carry.theta_local, carry.reactions,
                        ke, se, pe, carry.violation, its)
 
-    def run(params, carry0: _Carry, h, rho):
+    def run(params, carry0: _Carry, h, rho, k0=0):
+        """``k0``: index of the step ``carry0`` ends (a restart); step ``j``'s target time is
+        always ``j h``, so a restarted run repeats the uninterrupted one bit for bit."""
         params = (params, derive(model, params))
 
         def chunk(carry, k):
             it0 = carry.iters
-            t_stop = carry0.t + jnp.minimum((k + 1) * save_every, n_steps) * h  # the last chunk may be short
+            t_stop = (k0 + jnp.minimum((k + 1) * save_every, n_steps)) * h  # the last chunk may be short
 
             def one(i, cr):
-                return step(params, cr, h, rho, jnp.minimum(carry0.t + (k * save_every + i + 1) * h, t_stop))
+                return step(params, cr, h, rho, jnp.minimum((k0 + k * save_every + i + 1) * h, t_stop))
 
             carry = jax.lax.fori_loop(0, save_every, one, carry)
             if progress and not differentiable:
@@ -648,6 +650,7 @@ class Simulation:
     steps: int
     cuts: int
     joint_ids: tuple
+    restart: Restart | None = None  # the final integration state, to continue the run
 
     def node(self, node_id):
         """(position (T, 3), rotation (T, 3, 3)) history of one node."""
@@ -697,6 +700,54 @@ def _check_run(integrator, dt, rho_inf, t_end, save_every):
     return n_steps, -(-n_steps // int(save_every))
 
 
+def _initial_carry(model, integrator, params, st0, h):
+    st, hist, z, out0 = _initial(model, integrator, params, st0)
+    return _Carry(st, hist, z, jnp.zeros(()), h, jnp.bool_(True), jnp.int32(0), jnp.int32(0),
+                  jnp.int32(0), jnp.int32(0), jnp.zeros(()), *out0)
+
+
+@dataclass(frozen=True)
+class Restart:
+    """Everything a time integration carries from step to step (configuration, kinematic
+    history, multipliers, last step size, outputs), at the end of a run: pass it as
+    ``simulate(..., restart=r)`` to continue, bit for bit the same as an uninterrupted run
+    with the same settings.  ``step``: index of the last completed step (time
+    ``step * dt`` s).  :meth:`save` / :meth:`load` write and read a ``.npz`` file."""
+
+    carry: _Carry
+    step: int
+    dt: float
+    integrator: str
+    rho_inf: float
+
+    @property
+    def time(self):
+        return float(self.carry.t)
+
+    def save(self, path):
+        leaves = jax.tree_util.tree_flatten_with_path(self.carry)[0]
+        arrays = {f"carry{jax.tree_util.keystr(k)}": np.asarray(v) for k, v in leaves}
+        np.savez(path, **arrays, _step=self.step, _dt=self.dt, _integrator=self.integrator, _rho_inf=self.rho_inf)
+
+    @classmethod
+    def load(cls, path, model: Model, params: Params):
+        """Read a saved restart of ``model`` (``params`` only give the array shapes)."""
+        with np.load(path) as f:
+            data = dict(f)
+        integ = str(data.pop("_integrator"))
+        template = jax.eval_shape(lambda p: _initial_carry(model, integ, p, initial_state(p), jnp.float64(1.0)),
+                                  params)
+        paths, treedef = jax.tree_util.tree_flatten_with_path(template)
+        leaves = []
+        for k, spec in paths:
+            name = f"carry{jax.tree_util.keystr(k)}"
+            if name not in data or data[name].shape != spec.shape:
+                raise ValueError(f"restart file {path}: {name} missing or of the wrong shape for this model")
+            leaves.append(jnp.asarray(data[name], dtype=spec.dtype))
+        carry = jax.tree_util.tree_unflatten(treedef, leaves)
+        return cls(carry, int(data["_step"]), float(data["_dt"]), integ, float(data["_rho_inf"]))
+
+
 def _runner(model, integrator, newton_options, save_every, n_out, n_steps, max_cuts, progress, differentiable,
             checkpoint=True):
     """``(params, state0, h, rho) -> (final carry, Outputs)``: consistent start, then the loop."""
@@ -704,11 +755,9 @@ def _runner(model, integrator, newton_options, save_every, n_out, n_steps, max_c
                      differentiable, checkpoint)
 
     def go(params, st0, h, rho):
-        st, hist, z, out0 = _initial(model, integrator, params, st0)
-        carry0 = _Carry(st, hist, z, jnp.zeros(()), h, jnp.bool_(True), jnp.int32(0), jnp.int32(0),
-                        jnp.int32(0), jnp.int32(0), jnp.zeros(()), *out0)
-        return run(params, carry0, h, rho)
+        return run(params, _initial_carry(model, integrator, params, st0, h), h, rho)
 
+    go.resume = run  # (params, carry, h, rho, k0): continue from a saved carry
     return go
 
 
@@ -748,7 +797,7 @@ def simulate(model: Model, params: Params, t_end: float, dt: float, *, integrato
              save_every: int = 1, max_cuts: int = 6,
              newton_options: NewtonOptions = NewtonOptions(xtol=1e-10, max_iter=25, jacobian_reuse=4),
              progress: bool = False, raise_on_failure: bool = True, state: State | None = None,
-             ) -> Simulation:
+             restart: Restart | None = None) -> Simulation:
     """Integrate the model from its initial state to ``t_end`` (s) with step ``dt`` (s).
 
     ``integrator``: "ms" (MBDyn's two-step method, default), "galpha" (generalised-alpha,
@@ -760,18 +809,36 @@ def simulate(model: Model, params: Params, t_end: float, dt: float, *, integrato
     step is halved up to ``max_cuts`` times; then :class:`SolverError` states the time and
     step (or, with ``raise_on_failure=False``, the partial history is returned).
 
+    ``restart``: continue from ``previous.restart`` (a :class:`Restart`, also
+    :meth:`Restart.load` from a file) to the absolute time ``t_end``, with the same
+    integrator, ``dt`` and ``rho_inf``; the result repeats the uninterrupted run bit for
+    bit (its first output is the restart time).
+
     ``state``: start from a given configuration (e.g. ``solve_static(...).state``,
     a pre-deformed structure) instead of the built geometry; initial velocities are
     ``params.nodes.velocity`` / ``angular_velocity``.  Outputs include ``t = 0``.
     """
-    n_steps, n_out = _check_run(integrator, dt, rho_inf, t_end, save_every)
+    t0 = 0.0
+    if restart is not None:
+        if restart.integrator != integrator or restart.dt != dt or restart.rho_inf != rho_inf:
+            raise ValueError(f"restart: written with integrator {restart.integrator!r}, dt = {restart.dt}, "
+                             f"rho_inf = {restart.rho_inf}; continue with the same settings "
+                             f"(got {integrator!r}, {dt}, {rho_inf})")
+        t0 = restart.step * dt
+        if not t_end > t0:
+            raise ValueError(f"restart at t = {t0} s: t_end = {t_end} must be later")
+    n_steps, n_out = _check_run(integrator, dt, rho_inf, t_end - t0, save_every)
     key = ("dynamic", integrator, newton_options, int(save_every), n_out, n_steps, int(max_cuts), bool(progress))
     fns = model._cache.get(key)
     if fns is None:
-        fns = model._cache[key] = jax.jit(_runner(model, integrator, newton_options, int(save_every), n_out, n_steps,
-                                                  int(max_cuts), bool(progress), False))
-    st0 = initial_state(params) if state is None else state._replace(loads=initial_state(params).loads)
-    carry, outs = fns(params, st0, jnp.float64(dt), jnp.float64(rho_inf))
+        go = _runner(model, integrator, newton_options, int(save_every), n_out, n_steps, int(max_cuts),
+                     bool(progress), False)
+        fns = model._cache[key] = (jax.jit(go), jax.jit(go.resume))
+    if restart is None:
+        st0 = initial_state(params) if state is None else state._replace(loads=initial_state(params).loads)
+        carry, outs = fns[0](params, st0, jnp.float64(dt), jnp.float64(rho_inf))
+    else:
+        carry, outs = fns[1](params, restart.carry, jnp.float64(dt), jnp.float64(rho_inf), jnp.int32(restart.step))
     status = Status(int(carry.status))
     if status != Status.SUCCESS and raise_on_failure:
         raise SolverError(
@@ -792,4 +859,6 @@ def simulate(model: Model, params: Params, t_end: float, dt: float, *, integrato
         kinetic_energy=o.kinetic[keep], strain_energy=o.strain[keep], potential_energy=o.potential[keep],
         violation=o.violation[keep], iterations=o.iterations[keep], status=status, steps=int(carry.steps),
         cuts=int(carry.cuts), joint_ids=jids,
+        restart=Restart(jax.tree_util.tree_map(np.asarray, carry), int(round(float(carry.t) / dt)), float(dt),
+                        integrator, float(rho_inf)),
     )

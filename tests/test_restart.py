@@ -1,0 +1,47 @@
+"""Restart: save the integration state to a file, continue, and match the uninterrupted run
+bit for bit (the same compiled step, the same step times j * dt)."""
+
+import numpy as np
+import pytest
+
+import jfvbeam as jf
+import jfvbeam.timefunctions as tf
+from jfvbeam.analyses.dynamic import Restart
+
+
+@pytest.fixture(scope="module")
+def pendulum():
+    b = jf.ModelBuilder()
+    sec = jf.Section.from_constants(1e6, 1e6, 1e6, 20.0, 40.0, 40.0,
+                                    mass=jf.MassProperties(0.5, (0.0, 0.0), np.diag([2e-4, 1e-4, 1e-4])))
+    ids = b.add_beam_line("p", (0.0, 0.0, 0.0), (1.0, 0.0, 0.0), 2, sec)
+    b.add_revolute_hinge("pin", ids[0], None, position=(0.0, 0.0, 0.0), axis=(0.0, 1.0, 0.0))
+    b.add_force(ids[-1], force=(0.0, 0.5, 0.0), time_function=tf.cosine(0.0, 0.05, 0.0, 1.0))
+    b.set_gravity((0.0, 0.0, -9.81))
+    return b.build()
+
+
+@pytest.mark.parametrize("integrator", ["ms", "galpha"])
+def test_restart_is_bit_for_bit(pendulum, integrator, tmp_path):
+    model, params = pendulum
+    dt = 2e-3
+    full = jf.simulate(model, params, 0.2, dt, integrator=integrator, save_every=5)
+    half = jf.simulate(model, params, 0.1, dt, integrator=integrator, save_every=5)
+    path = tmp_path / "state.npz"
+    half.restart.save(path)
+    r = Restart.load(path, model, params)
+    assert r.step == 50 and r.time == pytest.approx(0.1, abs=1e-15)
+    rest = jf.simulate(model, params, 0.2, dt, integrator=integrator, save_every=5, restart=r)
+    np.testing.assert_array_equal(rest.time, full.time[10:])
+    for name in ("position", "rotation", "velocity", "angular_velocity", "section_force", "reactions"):
+        np.testing.assert_array_equal(getattr(rest, name), getattr(full, name)[10:], err_msg=name)
+    assert np.max(np.abs(full.position[-1] - full.position[10])) > 1e-3  # it did move after the restart
+
+
+def test_restart_refuses_other_settings(pendulum):
+    model, params = pendulum
+    half = jf.simulate(model, params, 0.01, 1e-3)
+    with pytest.raises(ValueError, match="same settings"):
+        jf.simulate(model, params, 0.02, 2e-3, restart=half.restart)
+    with pytest.raises(ValueError, match="must be later"):
+        jf.simulate(model, params, 0.01, 1e-3, restart=half.restart)
