@@ -23,8 +23,12 @@ single solve.  Writes ``benchmarks/results/bench_gradients.json``.
 from __future__ import annotations
 
 import os
+import sys
 
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+if "--cpu-devices" in sys.argv:  # split the CPU into several XLA devices (before jax loads)
+    _n = sys.argv[sys.argv.index("--cpu-devices") + 1]
+    os.environ["XLA_FLAGS"] = os.environ.get("XLA_FLAGS", "") + f" --xla_force_host_platform_device_count={_n}"
 os.environ.setdefault("JFVBEAM_NO_CACHE", "1")
 
 import argparse  # noqa: E402
@@ -144,13 +148,18 @@ def batches(n, sizes):
 def main():
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--quick", action="store_true")
+    ap.add_argument("--cpu-devices", type=int, default=1,
+                    help="split the CPU into this many XLA devices: sweep() shards the batch over them")
+    ap.add_argument("--only", choices=("ratios", "memory", "batches"), default=None)
     args = ap.parse_args()
     sizes = (2, 8) if args.quick else (2, 8, 32)
-    res = dict(machine=f"{os.cpu_count()} cores, {jax.devices()[0].platform}", ratios=[], memory=[], batches=[])
+    res = dict(machine=f"{os.cpu_count()} cores, {len(jax.devices())} x {jax.devices()[0].platform}", ratios=[],
+               memory=[], batches=[])
+    todo = {args.only} if args.only else {"ratios", "memory", "batches"}
     print("gradient of one response w.r.t. every stiffness entry (reverse) and one jvp, / forward time")
     print(f"{'kind':>8} {'N':>4} {'params':>7} {'fwd ms':>9} {'grad ms':>9} {'jvp ms':>9} {'grad/fwd':>9} "
           f"{'jvp/fwd':>8} {'compile fwd/grad s':>19}")
-    for kind in ("static", "modal", "dynamic"):
+    for kind in ("static", "modal", "dynamic") if "ratios" in todo else ():
         for n in (sizes[:2] if kind == "dynamic" else sizes):
             r = ratios(kind, n)
             res["ratios"].append(r)
@@ -158,19 +167,22 @@ def main():
                   f"{1e3 * r['jvp_s']:9.2f} {r['grad_over_forward']:9.2f} {r['jvp_over_forward']:8.2f} "
                   f"{r['compile_forward_s']:9.1f}/{r['compile_grad_s']:.1f}")
     print("\nreverse-mode memory of a 4-element dynamic gradient (XLA temporaries)")
-    for steps, se in ((200, 20), (800, 40)) if not args.quick else ((200, 20),):
+    for steps, se in (((200, 20), (800, 40)) if not args.quick else ((200, 20),)) if "memory" in todo else ():
         r = memory(4, steps, se)
         res["memory"].append(r)
         print(f"  {steps} steps, outputs every {se}: checkpointed {r['checkpoint']['temp_bytes'] / 1e6:.2f} MB "
               f"({1e3 * r['checkpoint']['grad_s']:.1f} ms), stored {r['no_checkpoint']['temp_bytes'] / 1e6:.2f} MB "
               f"({1e3 * r['no_checkpoint']['grad_s']:.1f} ms)")
-    print("\nbatched static solves (8 elements): vmap over B designs vs B sequential calls")
-    for r in batches(8, (1, 16, 64) if args.quick else (1, 16, 64, 256)):
+    print(f"\nbatched static solves (8 elements): vmap over B designs on {len(jax.devices())} device(s) "
+          "vs B sequential calls")
+    for r in batches(8, (1, 16, 64) if args.quick else (1, 16, 64, 256)) if "batches" in todo else ():
         res["batches"].append(r)
         print(f"  B = {r['batch']:>4}: vmap {1e3 * r['vmap_s']:8.1f} ms, loop {1e3 * r['loop_s']:8.1f} ms, "
               f"speed-up {r['speedup']:.2f} (compile {r['compile_s']:.1f} s)")
     os.makedirs(os.path.join(HERE, "results"), exist_ok=True)
-    with open(os.path.join(HERE, "results", "bench_gradients.json"), "w") as fh:
+    name = "bench_gradients" + (f"_{args.only}" if args.only else "") + (
+        f"_{args.cpu_devices}dev" if args.cpu_devices > 1 else "")
+    with open(os.path.join(HERE, "results", name + ".json"), "w") as fh:
         json.dump(res, fh, indent=1)
 
 

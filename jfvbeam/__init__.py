@@ -11,7 +11,7 @@ import os as _os
 _os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
 from . import _config  # noqa: E402,F401  (float64, compilation cache)
-from . import mbdyn, rotations, timefunctions
+from . import beamdyn, export, mbdyn, plotting, rotations, section_data, timefunctions
 from .analyses.dynamic import Simulation, simulate, trajectory
 from .analyses.modal import ModalResult, eigen_structure, eigenvalues, linearize, natural_frequencies, solve_modes
 from .analyses.buckling import BucklingResult, solve_buckling
@@ -27,6 +27,10 @@ from .sweeps import stack, sweep, unstack
 __all__ = [
     "rotations",
     "mbdyn",
+    "beamdyn",
+    "section_data",
+    "export",
+    "plotting",
     "timefunctions",
     "simulate",
     "trajectory",

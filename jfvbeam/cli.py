@@ -24,7 +24,7 @@ def _windmill(args):
 
     os.makedirs(args.out, exist_ok=True)
     lines = write_report(args.case, args.blades, args.out, dt=args.dt, rho_inf=args.rho_inf, t_end=args.t_end,
-                         collective_deg=args.collective, progress=not args.quiet)
+                         collective_deg=args.collective, progress=not args.quiet, vtk_every=args.vtk)
     for line in lines:
         print(line)
     return 0
@@ -59,6 +59,8 @@ def main(argv=None):
     w.add_argument("--t-end", type=float, default=None, help="simulated time, s (default: the case's own)")
     w.add_argument("--collective", type=float, default=2.0, help="collective pitch in air, degrees (default 2)")
     w.add_argument("--quiet", action="store_true", help="no progress bar")
+    w.add_argument("--vtk", type=int, default=0, metavar="EVERY",
+                   help="also write a ParaView time series (OUT/vtk/*.pvd) of every EVERY-th output (default 0: none)")
     w.set_defaults(func=_windmill)
     args = p.parse_args(argv)
     return args.func(args)

@@ -32,24 +32,31 @@ _COMPILED: dict = {}
 
 def sweep(fn: Callable, batch, *, devices: Sequence | None = None):
     """``vmap(fn)`` over the leading axis of ``batch``, jitted, with the batch split across
-    ``devices`` (default: all local devices) by a 1-D ``jax.sharding`` mesh.
+    ``devices`` (default: all local devices).
 
-    The batch is padded to a multiple of the device count (repeating its last member) and
-    the padding dropped from the result.  ``fn`` is compiled once per batch shape.
+    Each device runs the compiled ``vmap(fn)`` on its own contiguous slice of the batch
+    (``jax.device_put`` of the slice; the calls are dispatched asynchronously, so the
+    devices work concurrently), and the results are gathered on the first device.  The
+    slices are independent programs on purpose: one SPMD program (``jax.sharding`` or
+    ``shard_map``) deadlocked on XLA's multi-device CPU backend when the members' Newton
+    loops ran different iteration counts.  The batch is padded to a multiple of the
+    device count (repeating its last member) and the padding dropped; ``fn`` compiles
+    once per slice shape.
     """
     devices = list(jax.local_devices() if devices is None else devices)
     n = jax.tree_util.tree_leaves(batch)[0].shape[0]
-    nd = len(devices)
+    nd = min(len(devices), n)
     pad = (-n) % nd
     if pad:
         batch = jax.tree_util.tree_map(lambda a: jnp.concatenate([a, jnp.repeat(a[-1:], pad, 0)]), batch)
-    key = (fn, tuple(d.id for d in devices))
-    f = _COMPILED.get(key)
+    f = _COMPILED.get(fn)
     if f is None:
-        f = _COMPILED[key] = jax.jit(jax.vmap(fn))
-    if nd > 1:
-        mesh = jax.sharding.Mesh(np.array(devices), ("batch",))
-        spec = jax.sharding.NamedSharding(mesh, jax.sharding.PartitionSpec("batch"))
-        batch = jax.device_put(batch, spec)
-    out = f(batch)
+        f = _COMPILED[fn] = jax.jit(jax.vmap(fn))
+    if nd == 1:
+        out = f(batch)
+    else:
+        size = (n + pad) // nd
+        parts = [f(jax.device_put(jax.tree_util.tree_map(lambda a, i=i: a[i * size:(i + 1) * size], batch), d))
+                 for i, d in enumerate(devices[:nd])]
+        out = jax.tree_util.tree_map(lambda *a: jnp.concatenate([jax.device_put(x, devices[0]) for x in a]), *parts)
     return jax.tree_util.tree_map(lambda a: a[:n], out) if pad else out

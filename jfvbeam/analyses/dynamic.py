@@ -681,6 +681,28 @@ class Simulation:
     def total_energy(self):
         return self.kinetic_energy + self.strain_energy + self.potential_energy
 
+    def to_xarray(self, params=None):
+        """xarray Dataset with MBDyn-style names (see :mod:`jfvbeam.export`)."""
+        from ..export import to_xarray
+
+        return to_xarray(self, params=params)
+
+    def to_netcdf(self, path, params=None):
+        from ..export import to_netcdf
+
+        return to_netcdf(self, path, params=params)
+
+    def to_csv(self, folder):
+        from ..export import to_csv
+
+        return to_csv(self, folder)
+
+    def to_vtk(self, folder, every=1):
+        """ParaView time series (.pvd + one .vtu per output) of the beam lines and triads."""
+        from ..export import to_vtk
+
+        return to_vtk(self, folder, every=every)
+
 
 def _check_run(integrator, dt, rho_inf, t_end, save_every):
     """Validate run settings; returns (number of steps, number of outputs after t = 0)."""

@@ -76,9 +76,10 @@ def _columns(out):
     return cols
 
 
-def write_report(case, blades, folder, dt=0.005, rho_inf=0.6, t_end=None, collective_deg=2.0, progress=True):
-    """Run ``case``, write PNG / CSV (/ NetCDF) files into ``folder``; return summary lines,
-    the last one ``growth rate: <value> 1/s``."""
+def write_report(case, blades, folder, dt=0.005, rho_inf=0.6, t_end=None, collective_deg=2.0, progress=True,
+                 vtk_every=0):
+    """Run ``case``, write PNG / CSV / NetCDF (and with ``vtk_every > 0`` ParaView) files
+    into ``folder``; return summary lines, the last one ``growth rate: <value> 1/s``."""
     t0 = time.perf_counter()
     out, g, sim, info = run_case(case, blades, dt=dt, rho_inf=rho_inf, t_end=t_end, collective_deg=collective_deg,
                                  progress=progress)
@@ -89,15 +90,25 @@ def write_report(case, blades, folder, dt=0.005, rho_inf=0.6, t_end=None, collec
         fh.write(",".join(cols) + "\n")
         np.savetxt(fh, np.column_stack(list(cols.values())), delimiter=",", fmt="%.10g")
     written = [name + ".csv"]
-    try:  # NetCDF through xarray when it is installed (optional)
+    notes = []
+    try:  # NetCDF through xarray + h5netcdf (the "io" extra, part of "dev")
+        import h5py  # noqa: F401  (h5netcdf's writer)
         import xarray as xr
+    except ImportError as e:
+        notes.append(f"NetCDF not written ({e.name} missing: pip install \"jfvbeam[io]\")")
+    else:
+        from ..export import to_netcdf
 
         ds = xr.Dataset({k: ("time", v) for k, v in cols.items() if k != "time_s"}, coords={"time": out["time"]})
         ds.attrs.update({k: str(v) for k, v in info.items()})
-        ds.to_netcdf(os.path.join(folder, name + ".nc"))
-        written.append(name + ".nc")
-    except Exception:  # noqa: BLE001  (xarray or a NetCDF engine missing: CSV only)
-        pass
+        ds.to_netcdf(os.path.join(folder, name + ".nc"), engine="h5netcdf")
+        to_netcdf(sim, os.path.join(folder, name + "_full.nc"))  # every node, beam and joint, MBDyn names
+        written += [name + ".nc", name + "_full.nc"]
+    if vtk_every:
+        from ..export import to_vtk
+
+        pvd = to_vtk(sim, os.path.join(folder, "vtk"), every=int(vtk_every), name=name)
+        written.append(os.path.relpath(pvd, folder))
     import matplotlib.pyplot as plt
 
     for key, fig in plot_windmill(out, f"{case}, {blades} blades").items():
@@ -113,5 +124,6 @@ def write_report(case, blades, folder, dt=0.005, rho_inf=0.6, t_end=None, collec
     lines.append(f"hub speed: start {out['hub_speed'][0]:.3f}, end {out['hub_speed'][-1]:.3f} rad/s; dominant in-plane "
                  f"frequency {2 * np.pi * g.frequency:.3f} rad/s")
     lines.append(f"wrote {len(written)} files to {folder}: {', '.join(written)}")
+    lines += notes
     lines.append(f"growth rate: {g.rate:.6g} 1/s")
     return lines
