@@ -455,3 +455,32 @@ def test_static_aeroelastic_gradient_against_finite_differences():
     dp = d0._replace(aero=d0.aero._replace(wind=jnp.array([0.0, -1.0, 0.5])))
     fw = np.asarray(jax.jvp(f, (p,), (dp,))[1])
     assert fd_best(f, p, dp, fw) < 1e-6
+
+
+def test_damping_ratio_gradient():
+    """Viscoelastic cantilever (E = c D): damping ratios and frequencies (first-order,
+    non-symmetric eigenproblem) differentiated w.r.t. the damping law and the stiffness;
+    for stiffness-proportional damping zeta_k = c w_k / 2 exactly (a check of the values)."""
+    c = 2e-3
+    b = jf.ModelBuilder()
+    sec = jf.Section.from_constants(1e7, 1e6, 1e6, 80.0, 100.0, 150.0, damping=c,
+                                    mass=jf.MassProperties(1.0, (0.0, 0.0), np.diag([2e-3, 1e-3, 1e-3])))
+    ids = b.add_beam_line("c", (0.0, 0.0, 0.0), (1.0, 0.0, 0.0), 3, sec)
+    b.add_clamp(ids[0])
+    m, p = b.build(beam_inertia="consistent")
+    S = eigen_structure(m, p)
+
+    def fz(p):
+        f, z = natural_frequencies(eigenvalues(m, p, n_modes=3, structure=S))
+        return jnp.concatenate([f, z])
+
+    fz = jax.jit(fz)
+    v = np.asarray(fz(p))
+    lam = np.asarray(eigenvalues(m, p, n_modes=3, structure=S))
+    np.testing.assert_allclose(v[3:], c * np.abs(lam) / 2, rtol=1e-9)
+    d0 = zeros_like(p)
+    for dp in (d0._replace(beams=d0.beams._replace(damping=sym_perturbation(p.beams.damping, 1.0))),
+               direction(p, "stiffness")):
+        fw = np.asarray(jax.jvp(fz, (p,), (dp,))[1])
+        assert fd_best(fz, p, dp, fw) < 1e-6
+        assert np.max(np.abs(fw - rev_dot(fz, p, dp))) <= 1e-10 * np.max(np.abs(fw))
