@@ -24,7 +24,8 @@ def _windmill(args):
 
     os.makedirs(args.out, exist_ok=True)
     lines = write_report(args.case, args.blades, args.out, dt=args.dt, rho_inf=args.rho_inf, t_end=args.t_end,
-                         collective_deg=args.collective, progress=not args.quiet, vtk_every=args.vtk)
+                         collective_deg=args.collective, progress=not args.quiet, vtk_every=args.vtk,
+                         inflow=args.inflow)
     for line in lines:
         print(line)
     return 0
@@ -58,6 +59,9 @@ def main(argv=None):
     w.add_argument("--rho-inf", type=float, default=0.6, help="asymptotic spectral radius of the integrator (default 0.6)")
     w.add_argument("--t-end", type=float, default=None, help="simulated time, s (default: the case's own)")
     w.add_argument("--collective", type=float, default=2.0, help="collective pitch in air, degrees (default 2)")
+    w.add_argument("--inflow", default="none", choices=["none", "momentum"],
+                   help="in air: free stream only (default) or a uniform induced velocity from axial momentum "
+                        "theory at the 20 m/s trim, held fixed")
     w.add_argument("--quiet", action="store_true", help="no progress bar")
     w.add_argument("--vtk", type=int, default=0, metavar="EVERY",
                    help="also write a ParaView time series (OUT/vtk/*.pvd) of every EVERY-th output (default 0: none)")

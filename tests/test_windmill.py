@@ -100,6 +100,28 @@ def test_gust_unstable_and_recovery_stable():
     print(f"recovery: final speed {out['hub_speed'][-1]:.3f} rad/s, growth {g.rate:.4f} 1/s")
     assert abs(out["hub_speed"][-1] - 20.0) < 1.0
     assert g.rate < STABLE
+    # the same verdicts with the momentum-theory inflow (frozen at the trim value)
+    out, g, _, info = W.run_case("gust", "rigid", inflow="momentum")
+    print(f"gust, momentum inflow: torque {info['aero_torque']:.0f} N m, final speed {out['hub_speed'][-1]:.3f} "
+          f"rad/s, growth {g.rate:.4f} 1/s")
+    assert g.rate > 0.05
+    out, g, _, _ = W.run_case("recovery", "rigid", inflow="momentum")
+    print(f"recovery, momentum inflow: growth {g.rate:.4f} 1/s")
+    assert g.rate < STABLE
+
+
+def test_momentum_inflow_is_self_consistent():
+    """Axial momentum theory at the 20 m/s, 20 rad/s, 2 degree trim: the converged thrust
+    and induction satisfy C_T = 4 a (1 - a) (checked here from the returned figures), the
+    inflow slows the disc, and it lowers the torque towards the paper's ~1600 N m."""
+    vi, a, T, Q, its = W.momentum_inflow("rigid", 20.0, np.deg2rad(2.0))
+    ct = T / (0.5 * 1.225 * np.pi * (W.HINGE_OFFSET + W.SPAN) ** 2 * 20.0**2)
+    print(f"momentum inflow: v_i = {vi:.4f} m/s, a = {a:.4f}, thrust {T:.0f} N, torque {Q:.0f} N m ({its} iterations)")
+    assert 4 * a * (1 - a) == pytest.approx(ct, rel=1e-6)
+    assert 0.0 < a < 0.1
+    m, p, ids = W.build_windmill("rigid", 20.0, 0.0, wind=20.0, collective=np.deg2rad(2.0))
+    Q0, _ = W.aerodynamic_torque(m, p, ids)  # free stream only (run_case's default)
+    assert 1000 < Q < Q0
 
 
 def test_command_line_writes_files_and_growth_line(tmp_path, capsys):

@@ -215,6 +215,33 @@ def aerodynamic_torque(model, params, ids):
     return float(M[:, 0].sum()), float(f[:, 0].sum())
 
 
+def momentum_inflow(blades, wind, collective, omega=20.0, tol=1e-8, max_iter=50):
+    """Uniform induced velocity (m/s, along the wind, slowing it) from axial momentum theory
+    at the trim state: the fixed point of ``v_i = a V`` with ``a`` from
+    ``C_T = T / (1/2 rho A V^2) = 4 a (1 - a)`` (:func:`~jfvbeam.elements.aero.windmill_induction`,
+    disc area ``A = pi (e + span)^2``) and ``T`` the thrust of the model's own strips with
+    that inflow.  Returns ``(v_i, a, thrust N, torque N m, iterations)``."""
+    import jax.numpy as jnp
+
+    from ..elements.aero import windmill_induction
+
+    model, params, ids = build_windmill(blades, omega, 0.0, wind=wind, collective=collective)
+    area = np.pi * (HINGE_OFFSET + SPAN) ** 2
+    vi = 0.0
+    for it in range(1, max_iter + 1):
+        p = params._replace(aero=params.aero._replace(induced=jnp.array([-vi, 0.0, 0.0])))
+        Q, T = aerodynamic_torque(model, p, ids)
+        a = float(windmill_induction(T / (0.5 * 1.225 * area * wind**2)))
+        vi_new = a * wind
+        if abs(vi_new - vi) <= tol * wind:
+            vi = vi_new
+            break
+        vi = 0.5 * (vi + vi_new)  # damped fixed point (thrust falls as the inflow rises)
+    p = params._replace(aero=params.aero._replace(induced=jnp.array([-vi, 0.0, 0.0])))
+    Q, T = aerodynamic_torque(model, p, ids)
+    return vi, vi / wind, T, Q, it
+
+
 CASES = {
     # name: (rotor speed rad/s, wind m/s or None, wind history (t, factor) or None, simulated s, fit from s)
     "vacuum-stable": (20.0, None, None, 10.0, 1.0),
@@ -225,14 +252,16 @@ CASES = {
 
 
 def run_case(case, blades="rigid", dt=0.005, rho_inf=0.6, t_end=None, collective_deg=2.0, progress=False,
-             integrator="ms", save_every=2, fit_from=None, tower_damping=0.0, omega=None):
+             integrator="ms", save_every=2, fit_from=None, tower_damping=0.0, omega=None, inflow="none"):
     """Run one of :data:`CASES`; returns ``(outputs dict, GrowthRate, sim, info)``.
 
     In air the generator torque equals the initial aerodynamic torque at 20 m/s and
     20 rad/s, so the rotor keeps its speed until the stream changes.  The growth rate is
     that of the dominant component of the hub's in-plane whirl (matrix pencil), fitted
     from ``fit_from`` (default: the case's own, after the start-up or gust transient) to
-    the end."""
+    the end.  ``inflow``: "none" (the free stream only, the default) or "momentum" (a
+    uniform induced velocity from axial momentum theory at the 20 m/s trim,
+    :func:`momentum_inflow`, then held fixed: a frozen wake through the gust)."""
     import jfvbeam as jf
 
     from ..analyses.stability import growth_rate
@@ -247,10 +276,17 @@ def run_case(case, blades="rigid", dt=0.005, rho_inf=0.6, t_end=None, collective
     kw = {}
     if wind is not None:
         col = np.deg2rad(collective_deg)
-        m0, p0, ids0 = build_windmill(blades, 20.0, 0.0, wind=wind, collective=col)
-        Q, T = aerodynamic_torque(m0, p0, ids0)
-        info.update(aero_torque=Q, thrust=T, collective_deg=collective_deg)
-        kw = dict(wind=wind, wind_time=table(*hist), collective=col, generator_torque=Q)
+        if inflow not in ("none", "momentum"):
+            raise ValueError(f"inflow must be 'none' or 'momentum', got {inflow!r}")
+        if inflow == "momentum":
+            vi, a, T, Q, _ = momentum_inflow(blades, wind, col)
+            info.update(induced=vi, induction=a)
+        else:
+            vi = 0.0
+            m0, p0, ids0 = build_windmill(blades, 20.0, 0.0, wind=wind, collective=col)
+            Q, T = aerodynamic_torque(m0, p0, ids0)
+        info.update(aero_torque=Q, thrust=T, collective_deg=collective_deg, inflow=inflow)
+        kw = dict(wind=wind, wind_time=table(*hist), collective=col, generator_torque=Q, induced=vi)
     model, params, ids = build_windmill(blades, omega, -0.01, tower_damping=tower_damping, **kw)
     # the rotor turns 0.1 rad per step: the Jacobian changes fast, refresh it every other iteration
     sim = jf.simulate(model, params, t_end=t_end, dt=dt, rho_inf=rho_inf, integrator=integrator,

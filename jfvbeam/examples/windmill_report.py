@@ -77,12 +77,12 @@ def _columns(out):
 
 
 def write_report(case, blades, folder, dt=0.005, rho_inf=0.6, t_end=None, collective_deg=2.0, progress=True,
-                 vtk_every=0):
+                 vtk_every=0, inflow="none"):
     """Run ``case``, write PNG / CSV / NetCDF (and with ``vtk_every > 0`` ParaView) files
     into ``folder``; return summary lines, the last one ``growth rate: <value> 1/s``."""
     t0 = time.perf_counter()
     out, g, sim, info = run_case(case, blades, dt=dt, rho_inf=rho_inf, t_end=t_end, collective_deg=collective_deg,
-                                 progress=progress)
+                                 progress=progress, inflow=inflow)
     wall = time.perf_counter() - t0
     name = f"windmill_{case}_{blades}"
     cols = _columns(out)
@@ -121,6 +121,8 @@ def write_report(case, blades, folder, dt=0.005, rho_inf=0.6, t_end=None, collec
     if "aero_torque" in info:
         lines.append(f"aerodynamic torque at 20 m/s, 20 rad/s, collective {collective_deg} deg: "
                      f"{info['aero_torque']:.0f} N m (thrust {info['thrust']:.0f} N); the generator resists with it")
+        if "induced" in info:
+            lines.append(f"momentum-theory inflow: {info['induced']:.4f} m/s (axial induction {info['induction']:.4f})")
     lines.append(f"hub speed: start {out['hub_speed'][0]:.3f}, end {out['hub_speed'][-1]:.3f} rad/s; dominant in-plane "
                  f"frequency {2 * np.pi * g.frequency:.3f} rad/s")
     lines.append(f"wrote {len(written)} files to {folder}: {', '.join(written)}")
