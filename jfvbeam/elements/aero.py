@@ -52,7 +52,7 @@ import numpy as np
 
 from ..airfoils import AirfoilTable, coefficients
 from ..rotations import axial, rotation_from_g
-from .beam3 import XI, shape, shape_deriv
+from .beam3 import XI, element_scope, shape, shape_deriv
 
 __all__ = [
     "V_EPS",
@@ -75,6 +75,8 @@ __all__ = [
 
 V_EPS = 1e-8  # m/s, regularisation of |V_p| in the force (relative effect < 1e-16 above 1 m/s)
 _S_MIN = 1e-30  # m^2/s^2, below this |V_p|^2 the angle of attack is frozen at 0
+
+_scope = element_scope("jfvbeam.aero")
 
 _VOLUMES = np.array([[-1.0, XI[0]], [XI[0], XI[1]], [XI[1], 1.0]])
 
@@ -212,6 +214,7 @@ def _air(wind, induced, shape_):
     return jnp.broadcast_to(air, shape_)
 
 
+@_scope
 def beam_points(x, R, v, w, d: AeroBeamData, wind, induced=None) -> AeroPoints:
     """Per-point strip outputs of one beam element, points shaped ``(3, nq)``.
 
@@ -224,6 +227,7 @@ def beam_points(x, R, v, w, d: AeroBeamData, wind, induced=None) -> AeroPoints:
     return _strip(A, pos, vel, _air(wind, induced, pos.shape), d.chord, d.rho, d.table)
 
 
+@_scope
 def beam_loads(x, R, v, w, d: AeroBeamData, wind, induced=None):
     """Nodal aerodynamic forces and moments (3, 6) of one beam element (N, N m, global).
 
@@ -242,12 +246,14 @@ def beam_loads(x, R, v, w, d: AeroBeamData, wind, induced=None):
     return jnp.concatenate([F, M], -1)
 
 
+@_scope
 def body_points(x, R, v, w, d: AeroBodyData, wind, induced=None) -> AeroPoints:
     """Per-point strip outputs of a strip on one node; ``x, v, w`` (3,), ``R`` (3, 3)."""
     A, pos, vel, _ = _body_kinematics(x, R, v, w, d)
     return _strip(A, pos, vel, _air(wind, induced, pos.shape), d.chord, d.rho, d.table)
 
 
+@_scope
 def body_loads(x, R, v, w, d: AeroBodyData, wind, induced=None):
     """Force and moment (6,) on the node (moment about the node), N, N m, global frame."""
     A, pos, vel, arm = _body_kinematics(x, R, v, w, d)

@@ -26,6 +26,8 @@ equilibrium residual is their sum with the external loads.
 
 from __future__ import annotations
 
+import functools
+import threading
 from typing import NamedTuple
 
 import jax
@@ -33,6 +35,41 @@ import jax.numpy as jnp
 import numpy as np
 
 from ..rotations import G_from_g, rotation_delta_from_g
+
+_ACTIVE = threading.local()
+
+
+def element_scope(name):
+    """Decorator: run the function under ``jax.named_scope(name)`` (``"jfvbeam.beam"``, ...).
+
+    Every element kind's kernels carry their kind's scope, so the traced and lowered code
+    (``jax.jit(f).lower(...).as_text(debug_info=True)`` locations, compiled HLO
+    ``op_name`` metadata, profiles) tells which kinds a compiled scene evaluates.  Nested
+    calls of the same kind's scoped functions open the scope once.  Tracing-time only: no
+    effect on the computation.
+    """
+
+    def deco(fn):
+        @functools.wraps(fn)
+        def wrapper(*args, **kwargs):
+            active = getattr(_ACTIVE, "names", None)
+            if active is None:
+                active = _ACTIVE.names = set()
+            if name in active:
+                return fn(*args, **kwargs)
+            active.add(name)
+            try:
+                with jax.named_scope(name):
+                    return fn(*args, **kwargs)
+            finally:
+                active.discard(name)
+
+        return wrapper
+
+    return deco
+
+
+beam_scope = element_scope("jfvbeam.beam")
 
 XI = np.array([-1.0, 1.0]) / np.sqrt(3.0)  # evaluation points I, II
 
@@ -77,6 +114,7 @@ class BeamSections(NamedTuple):
     position: jnp.ndarray  # (2, 3) evaluation point positions
 
 
+@beam_scope
 def ds_dxi(x0, R0, offset):
     """Initial ``|dp/dxi|`` at the evaluation points, from the initial reference points."""
     p0 = x0 + jnp.einsum("kij,kj->ki", R0, offset)
@@ -84,6 +122,7 @@ def ds_dxi(x0, R0, offset):
     return jnp.linalg.norm(dp, axis=-1)
 
 
+@beam_scope
 def strains(q, d: BeamData):
     """Section frames (2, 3, 3), strains and curvatures psi~ (2, 6), positions (2, 3).
 
@@ -109,6 +148,7 @@ def strains(q, d: BeamData):
     return R_s, jnp.concatenate([eps, kap], -1), pos
 
 
+@beam_scope
 def sections(q, d: BeamData, psi_dot=None, E=None) -> BeamSections:
     """Strains, curvatures and internal forces at the two evaluation points.
 
@@ -123,6 +163,7 @@ def sections(q, d: BeamData, psi_dot=None, E=None) -> BeamSections:
     return BeamSections(R_s, psi, theta_loc, jnp.concatenate([t, m], -1), pos)
 
 
+@beam_scope
 def nodal_forces(q, d: BeamData, s: BeamSections):
     """Forces and moments (about the nodes) that the beam exerts on its 3 nodes, (3, 6)."""
     u = q[:, :3]
@@ -144,12 +185,14 @@ def nodal_forces(q, d: BeamData, s: BeamSections):
     return jnp.concatenate([F, M], -1)
 
 
+@beam_scope
 def residual(q, d: BeamData):
     """Element residual contribution (3, 6) and the section report (elastic law)."""
     s = sections(q, d)
     return nodal_forces(q, d, s), s
 
 
+@beam_scope
 def viscoelastic_residual(q, q_dot, d: BeamData, E):
     """Residual (3, 6) and report for ``theta~ = D psi~ + E psi~_dot``.
 
@@ -161,6 +204,7 @@ def viscoelastic_residual(q, q_dot, d: BeamData, E):
     return nodal_forces(q, d, s), s
 
 
+@beam_scope
 def strain_energy(psi, D, ds_dxi):
     """Two-point Gauss estimate of the strain energy of one element (J)."""
     return 0.5 * jnp.sum(jnp.einsum("ja,jab,jb->j", psi, D, psi) * ds_dxi)

@@ -30,8 +30,10 @@ import jax.numpy as jnp
 import numpy as np
 
 from ..rotations import skew
-from .beam3 import XI, shape_deriv
+from .beam3 import XI, element_scope, shape_deriv
 from .loads import QUAD_N, QUAD_W, QUAD_XI
+
+_scope = element_scope("jfvbeam.inertia")
 
 
 class RigidBody(NamedTuple):
@@ -52,6 +54,7 @@ def to_inertial(kin, frame):
                         wd=kin.wd + jnp.cross(Wb, kin.w))
 
 
+@_scope
 def body_forces(kin, body: RigidBody, grav):
     """(6,) inertia + gravity force and moment about the node, global frame."""
     Sg = kin.R @ body.S
@@ -62,6 +65,7 @@ def body_forces(kin, body: RigidBody, grav):
     return jnp.concatenate([F, M])
 
 
+@_scope
 def body_kinetic_energy(kin, body: RigidBody):
     Sg = kin.R @ body.S
     Jg = kin.R @ body.J @ kin.R.T
@@ -92,6 +96,7 @@ class VolumeMass(NamedTuple):
     r_node: jnp.ndarray  # (3, 3, 3) reference-line point minus node, initial, node frame
 
 
+@_scope
 def volume_mass(x0, R0, offset, sec_R0, sm_m, sm_c, sm_J):
     """Quadrature data of one beam (x0 (3,3), R0 (3,3,3), offset (3,3), sec_R0 (2,3,3))."""
     p0 = x0 + jnp.einsum("kij,kj->ki", R0, offset)
@@ -110,6 +115,7 @@ def volume_mass(x0, R0, offset, sec_R0, sm_m, sm_c, sm_J):
     return VolumeMass(m * QUAD_W * ds, c_node, J_node * (QUAD_W * ds)[..., None, None], r_node)
 
 
+@_scope
 def lumped_bodies(vm: VolumeMass):
     """(3,) rigid bodies, one per node, from one beam's volume data (initial geometry)."""
     r = vm.r_node + vm.c_node  # centre of mass of each slice, from the node, node frame
@@ -122,6 +128,7 @@ def lumped_bodies(vm: VolumeMass):
     return RigidBody(mass, S, J)
 
 
+@_scope
 def consistent_forces(kins, offset, vm: VolumeMass, grav):
     """(3, 6) consistent inertia + gravity forces of one beam on its nodes (paper Eq. 7)."""
     f_g = jnp.einsum("kij,kj->ki", kins.R, offset)  # current offsets R_k f_k
@@ -146,6 +153,7 @@ def consistent_forces(kins, offset, vm: VolumeMass, grav):
     return jnp.concatenate([F, M], -1)
 
 
+@_scope
 def consistent_kinetic_energy(kins, offset, vm: VolumeMass):
     f_g = jnp.einsum("kij,kj->ki", kins.R, offset)
     pd_nodes = kins.v + jnp.cross(kins.w, f_g)

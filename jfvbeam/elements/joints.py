@@ -31,6 +31,9 @@ import numpy as np
 
 from .. import timefunctions
 from ..rotations import rotation_delta_from_g
+from .beam3 import element_scope
+
+_scope = element_scope("jfvbeam.joint")
 
 
 class JointKind(NamedTuple):
@@ -72,6 +75,7 @@ def _axis_rotation(k, th):
     return R
 
 
+@_scope
 def drive_angle(kind: JointKind, params, t):
     if not kind.drive:
         return jnp.zeros(())
@@ -80,6 +84,7 @@ def drive_angle(kind: JointKind, params, t):
     return timefunctions.integral(kind.drive_fn, params, t)
 
 
+@_scope
 def constraint(kind: JointKind, xa, Ra, xb, Rb, d: JointData, t):
     """Constraint residual ``Phi`` (n_equations,) from the two sides' positions and frames."""
     Pa, Fa = xa + Ra @ d.f_a, Ra @ d.Q_a
@@ -127,6 +132,7 @@ def make_kernel(kind: JointKind, t):
         R = R_ref + rotation_delta_from_g(q[3:]) @ R_ref
         return x, R
 
+    @_scope
     def kernel(z, data):
         x_ref, R_ref, d = data
         q, lam = z[: 6 * nn], z[6 * nn :]

@@ -16,7 +16,9 @@ import jax.numpy as jnp
 import numpy as np
 
 from ..rotations import rotation_delta_from_g
-from .beam3 import XI, shape, shape_deriv
+from .beam3 import XI, element_scope, shape, shape_deriv
+
+_scope = element_scope("jfvbeam.load")
 
 _GX, _GW = np.polynomial.legendre.leggauss(3)
 _VOLUMES = np.array([[-1.0, XI[0]], [XI[0], XI[1]], [XI[1], 1.0]])
@@ -26,6 +28,7 @@ QUAD_N = shape(QUAD_XI)  # (3 volumes, 3 points, 3 nodes)
 QUAD_DN = shape_deriv(QUAD_XI)
 
 
+@_scope
 def quad_weights(x0, R0, offset):
     """Arc-length weights (3 volumes, 3 points) from the initial geometry of one beam."""
     p0 = x0 + jnp.einsum("kij,kj->ki", R0, offset)
@@ -41,6 +44,7 @@ class DistributedData(NamedTuple):
     tau: jnp.ndarray  # (6,) force and couple per unit length, global frame
 
 
+@_scope
 def distributed_residual(q, d: DistributedData):
     """Nodal forces and moments (3, 6) of a dead distributed load on one beam."""
     u, g = q[:, :3], q[:, 3:]
@@ -61,6 +65,7 @@ class FollowerData(NamedTuple):
     load: jnp.ndarray  # (6,) force and couple in the node frame
 
 
+@_scope
 def follower_residual(q, d: FollowerData):
     """Follower force and couple (1, 6) on one node; ``q`` is (1, 6)."""
     R = d.R_ref + rotation_delta_from_g(q[0, 3:]) @ d.R_ref
