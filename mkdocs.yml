@@ -3,6 +3,11 @@ site_description: Geometrically exact finite-volume beams and multibody dynamics
 docs_dir: docs
 site_dir: site
 strict: true
+validation:
+  omitted_files: warn
+  absolute_links: warn
+  unrecognized_links: warn
+  anchors: warn
 
 theme:
   name: material
