@@ -3,6 +3,9 @@ site_description: Geometrically exact finite-volume beams and multibody dynamics
 docs_dir: docs
 site_dir: site
 strict: true
+exclude_docs: |
+  *.py
+  requirements.txt
 validation:
   omitted_files: warn
   absolute_links: warn
@@ -29,8 +32,6 @@ markdown_extensions:
   - tables
   - toc:
       permalink: true
-  - pymdownx.arithmatex:
-      generic: true
   - pymdownx.details
   - pymdownx.highlight
   - pymdownx.inlinehilite
@@ -38,10 +39,6 @@ markdown_extensions:
   - pymdownx.snippets:
       base_path: ["."]      # README.md and benchmarks/README.md are included from the repo root
       check_paths: true
-
-extra_javascript:
-  - javascripts/mathjax.js
-  - https://unpkg.com/mathjax@3/es5/tex-mml-chtml.js
 
 plugins:
   - search
