@@ -17,6 +17,7 @@ def optimum():
     return f0, targets, bd.design(targets, iterations=300)
 
 
+@pytest.mark.slow  # ~2 min: 300 optimiser steps (notebook 05 runs the same optimisation by default)
 def test_frequencies_reach_their_targets(optimum):
     f0, targets, d = optimum
     print("baseline", f0, "targets", targets, "optimum", d.frequencies, "mass ratio", d.mass_ratio)
@@ -24,6 +25,7 @@ def test_frequencies_reach_their_targets(optimum):
     assert d.history[-1] < 1e-2 * d.history[0]
 
 
+@pytest.mark.slow  # ~2 min: 300 optimiser steps (notebook 05 runs the same optimisation by default)
 def test_optimum_confirmed_by_independent_modal_analysis(optimum):
     _, targets, d = optimum
     f = bd.check(d)
@@ -31,6 +33,7 @@ def test_optimum_confirmed_by_independent_modal_analysis(optimum):
     np.testing.assert_allclose(f, targets, rtol=2e-3)
 
 
+@pytest.mark.slow  # ~2 min: 300 optimiser steps (notebook 05 runs the same optimisation by default)
 def test_bounds_and_mass_penalty(optimum):
     _, _, d = optimum
     assert np.all(d.log_scales >= bd.BOUNDS[0] - 1e-15) and np.all(d.log_scales <= bd.BOUNDS[1] + 1e-15)

@@ -5,9 +5,9 @@ step's Newton solve) or from eigenvalue sensitivities, in forward (``jax.jvp``) 
 reverse (``jax.grad`` / ``jax.vjp``) mode.  Independent references:
 
 * central finite differences of the same forward model, with the step chosen by a sweep
-  over five decades (the best agreement is reported and must reach 1e-6 relative: the
-  truncation error falls like e^2 and round-off rises like eps / e, so a sweep finds the
-  smooth regime without hand tuning);
+  over five decades and second- and fourth-order stencils (the best agreement must reach
+  1e-6 relative: the truncation error falls like e^2 or e^4 and round-off rises like
+  eps / e, so a sweep finds the smooth regime without hand tuning);
 * exact identities where they exist: a linear cantilever's tip compliance
   ``L^3 / 3 EI + L / GA`` (the FV beam is exact for end loads), and the homogeneity of
   the frequencies, ``f(c D) = sqrt(c) f(D)`` so that ``sum_ij D_ij df/dD_ij = f / 2``.
@@ -47,13 +47,18 @@ def axpy(a, x, y):
 
 
 def fd_best(f, p, dp, ref):
-    """Best relative agreement of central differences of ``f`` along ``dp`` with ``ref``."""
+    """Best relative agreement of central differences of ``f`` along ``dp`` with ``ref``:
+    the 3-point and the 5-point (fourth-order, larger steps, less round-off) stencils."""
     ref = np.asarray(ref)
     scale = np.max(np.abs(ref))
     errs = []
     for e in STEPS:
-        fd = (np.asarray(f(axpy(e, dp, p))) - np.asarray(f(axpy(-e, dp, p)))) / (2 * e)
-        errs.append(np.max(np.abs(fd - ref)) / scale)
+        fp, fm = np.asarray(f(axpy(e, dp, p))), np.asarray(f(axpy(-e, dp, p)))
+        errs.append(np.max(np.abs((fp - fm) / (2 * e) - ref)) / scale)
+        if e >= 1e-4:
+            fp2, fm2 = np.asarray(f(axpy(2 * e, dp, p))), np.asarray(f(axpy(-2 * e, dp, p)))
+            fd4 = (8 * (fp - fm) - (fp2 - fm2)) / (12 * e)
+            errs.append(np.max(np.abs(fd4 - ref)) / scale)
     return min(errs)
 
 
@@ -259,6 +264,7 @@ def test_frequency_gradient_against_finite_differences(modal, kind):
     assert np.max(np.abs(fw - rv)) <= 1e-10 * np.max(np.abs(fw))
 
 
+@pytest.mark.slow  # ~110 s on 2 cores (compiles IFT through the equilibrium inside the eigenproblem)
 def test_rotating_prestressed_frequency_gradient():
     """A blade in a rotating frame: frequencies about the centrifugally stiffened
     equilibrium, differentiated through both the eigenproblem and the equilibrium (IFT)."""
@@ -324,8 +330,10 @@ def dynamic():
     return (m1, p1, jax.jit(f1)), (m2, p2, jax.jit(f2))
 
 
-@pytest.mark.parametrize("case,kind", [(0, "stiffness"), (0, "mass"), (1, "stiffness"), (1, "body"),
-                                       (1, "geometry")])
+@pytest.mark.parametrize("case,kind", [
+    # the jointed pendulum in the default run; the cantilever (~75 s of compiles) is slow
+    pytest.param(0, "stiffness", marks=pytest.mark.slow), pytest.param(0, "mass", marks=pytest.mark.slow),
+    (1, "stiffness"), (1, "body"), (1, "geometry")])
 def test_dynamic_gradient_against_finite_differences(dynamic, case, kind):
     m, p, f = dynamic[case]
     dp = direction(p, kind)
@@ -375,6 +383,7 @@ def test_vmap_modal_equals_loop(modal):
     np.testing.assert_allclose(fb[2] / fb[1], np.sqrt(2.0), rtol=1e-10)
 
 
+@pytest.mark.slow
 def test_vmap_dynamic_equals_loop(dynamic):
     m, p, f = dynamic[0]
     members = [scaled(p, c) for c in (0.8, 1.0, 1.3)]
@@ -457,6 +466,7 @@ def test_static_aeroelastic_gradient_against_finite_differences():
     assert fd_best(f, p, dp, fw) < 1e-6
 
 
+@pytest.mark.slow
 def test_damping_ratio_gradient():
     """Viscoelastic cantilever (E = c D): damping ratios and frequencies (first-order,
     non-symmetric eigenproblem) differentiated w.r.t. the damping law and the stiffness;
