@@ -1,0 +1,354 @@
+"""Compile-time benchmark: the windmill with a cold and a warm persistent cache, where the
+compile time goes, and the cost of the element kinds a scene does not use.
+
+Run from the repository root::
+
+    python benchmarks/bench_compile.py            # all four windmills (about 8 min on 2 busy cores)
+    python benchmarks/bench_compile.py --quick    # rigid blades only, fewer repeats
+
+Writes ``benchmarks/results/bench_compile.json`` (``bench_compile_quick.json``).
+
+Every measurement runs in its own Python process (this script starts them with
+``--worker``), so that nothing compiled before is reused except through the cache asked for.
+
+* **windmill** (:func:`jfvbeam.examples.windmill.build_windmill`, run with
+  :func:`jfvbeam.simulate` as ``run_case`` does: dt = 0.005 s, rho_inf = 0.6,
+  ``save_every=2``, ``NewtonOptions(jacobian_reuse=2)``): rigid and elastic blades, in
+  vacuo (30 rad/s) and in air (20 m/s with the gust history, 2 deg collective, the
+  generator torque balancing the initial aerodynamic torque), ``T_END`` simulated seconds.
+  *setup*: building the model (in air also the initial aerodynamic torque, evaluated
+  eagerly); *first call*: the first ``simulate`` (trace, lower, compile or load from the
+  cache, run); *run*: median of later calls; *compile* = first call - run.  ``cold``: a
+  process with an empty persistent compilation cache (``JFVBEAM_CACHE_DIR`` a new
+  folder); ``warm``: a second process with the cache the first one wrote.
+* **breakdown** (``JFVBEAM_NO_CACHE=1``, ahead-of-time API on the same function
+  ``simulate`` jits): time of ``jit(f).lower`` (tracing + StableHLO) and of
+  ``.compile()`` (XLA); size of the StableHLO (ops) and of the optimised HLO
+  (instructions, while loops); instructions per element scope (``op_name`` metadata,
+  ``jfvbeam.beam`` / ``inertia`` / ``joint`` / ``aero`` / ``load``); and the compile time of
+  two pieces alone: one residual + Jacobian of the step equations, and the consistent
+  initial accelerations (private API, :mod:`jfvbeam.analyses.dynamic` internals).
+* **cantilever** (8 beams, lumped inertia, clamped, tip force, 600 steps of 1 ms): the
+  wall time per step (median of 7 calls) in a fresh process, and in a process that first
+  built, compiled and ran a rigid-blade windmill in air (joints, rigid bodies, strips;
+  from the warm cache), alternated over several rounds; the issue's criterion: < 5 %
+  difference.  Also whether the lowered cantilever code is the same in both (sha256).
+
+The machine is a shared 2-core CPU machine: figures are indicative; run time and compile
+time can move by tens of percent with the load (the load average is recorded).
+"""
+
+from __future__ import annotations
+
+import os
+
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+
+import argparse  # noqa: E402
+import hashlib  # noqa: E402
+import json  # noqa: E402
+import platform  # noqa: E402
+import re  # noqa: E402
+import shutil  # noqa: E402
+import subprocess  # noqa: E402
+import sys  # noqa: E402
+import tempfile  # noqa: E402
+import time  # noqa: E402
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+ROOT = os.path.dirname(HERE)
+SCOPES = ("jfvbeam.beam", "jfvbeam.inertia", "jfvbeam.joint", "jfvbeam.aero", "jfvbeam.load")
+DT, RHO, T_END, SAVE = 0.005, 0.6, 1.0, 2
+C_N, C_DT, C_T, C_SAVE, C_REPEATS = 8, 1e-3, 0.6, 10, 7
+CONFIGS = [("rigid", False), ("rigid", True), ("elastic", False), ("elastic", True)]
+
+
+# ------------------------------------------------------------------------------------
+# worker side (runs in a subprocess)
+# ------------------------------------------------------------------------------------
+def _windmill(blades, air):
+    import numpy as np
+
+    import jfvbeam as jf
+    from jfvbeam.examples import windmill as W
+
+    if not air:
+        return W.build_windmill(blades, omega=30.0)
+    col = np.deg2rad(2.0)
+    m0, p0, i0 = W.build_windmill(blades, 20.0, 0.0, wind=20.0, collective=col)
+    Q, _ = W.aerodynamic_torque(m0, p0, i0)
+    return W.build_windmill(blades, 20.0, -0.01, wind=20.0, collective=col, generator_torque=Q,
+                            wind_time=jf.timefunctions.table((0.0, 3.0, 5.0, 60.0), (1.0, 1.0, 1.25, 1.25)))
+
+
+def _simulate_windmill(model, params, t_end=T_END):
+    import jfvbeam as jf
+
+    return jf.simulate(model, params, t_end=t_end, dt=DT, rho_inf=RHO, save_every=SAVE, raise_on_failure=False,
+                       newton_options=jf.NewtonOptions(jacobian_reuse=2))
+
+
+def worker_windmill(blades, air, repeats):
+    t0 = time.perf_counter()
+    model, params, _ = _windmill(blades, air)
+    setup = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    sim = _simulate_windmill(model, params)
+    first = time.perf_counter() - t0
+    runs = []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        sim = _simulate_windmill(model, params)
+        runs.append(time.perf_counter() - t0)
+    run = sorted(runs)[len(runs) // 2]
+    n_steps = int(round(T_END / DT))
+    return dict(setup_s=setup, first_call_s=first, run_s=run, compile_s=first - run, ms_per_step=1e3 * run / n_steps,
+                status=sim.status.name, unknowns=int(model.n_unknowns), steps=int(sim.steps),
+                iterations_per_step=float(sim.iterations.sum() / max(sim.steps, 1)))
+
+
+def _hlo_stats(compiled_text, lowered_text):
+    instr = [ln for ln in compiled_text.splitlines() if re.match(r"\s*(ROOT )?%\S+ = ", ln)]
+    per_scope = {s: sum(1 for ln in instr if s in ln) for s in SCOPES}
+    return dict(
+        stablehlo_ops=sum(1 for ln in lowered_text.splitlines() if re.search(r"\b(stablehlo|chlo|func)\.\w+", ln)
+                          and "=" in ln),
+        hlo_instructions=len(instr),
+        hlo_while_loops=sum(1 for ln in instr if " while(" in ln),
+        hlo_computations=sum(1 for ln in compiled_text.splitlines() if re.match(r"\S.*\{\s*$", ln)
+                             and not ln.startswith("HloModule")),
+        hlo_instructions_per_scope=per_scope,
+        hlo_instructions_outside_element_scopes=len(instr) - sum(per_scope.values()),
+    )
+
+
+def worker_breakdown(blades, air):
+    import jax
+    import jax.numpy as jnp
+
+    import jfvbeam as jf
+    from jfvbeam import assembly, integrators
+    from jfvbeam.analyses import dynamic as dyn
+
+    model, params, _ = _windmill(blades, air)
+    n_steps = int(round(T_END / DT))
+    n_out = -(-n_steps // SAVE)
+    opts = jf.NewtonOptions(jacobian_reuse=2)
+    st0 = jf.initial_state(params)
+    out = {}
+    # the whole simulate function
+    go = dyn._runner(model, "ms", opts, SAVE, n_out, n_steps, 6, False, False)
+    args = (params, st0, jnp.float64(DT), jnp.float64(RHO))
+    t0 = time.perf_counter()
+    low = jax.jit(go).lower(*args)
+    out["lower_s"] = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    comp = low.compile()
+    out["compile_s"] = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    jax.block_until_ready(comp(*args))
+    out["run_s"] = time.perf_counter() - t0
+    out.update(_hlo_stats(comp.as_text(), low.as_text()))
+
+    # piece 1: one residual + Jacobian of the step equations (all element terms, jacfwd, scatter)
+    def step_rj(params, st, z):
+        v = params.nodes.velocity
+        hist = integrators.initial_history(v, params.nodes.angular_velocity, jnp.zeros_like(v), jnp.zeros_like(v))
+        c = integrators.coefficients("ms", RHO, DT, DT, False)
+        ctx = dyn._Ctx("step", "ms", c, jnp.float64(DT))
+        dv = dyn.derive(model, params)
+        terms = dyn._terms(ctx, model, params, st, hist, dyn.load_amplitudes(model, params, ctx.t), dv)
+        n_terms[0] = len(terms)
+        r, J, _ = assembly.residual_and_jacobian(terms, z)
+        return r, J
+
+    z = jnp.zeros(model.n_unknowns)
+    n_terms = [0]
+    t0 = time.perf_counter()
+    low1 = jax.jit(step_rj).lower(params, st0, z)
+    t1 = time.perf_counter()
+    c1 = low1.compile()
+    out["step_jacobian"] = dict(lower_s=t1 - t0, compile_s=time.perf_counter() - t1, n_terms=n_terms[0],
+                                **{k: v for k, v in _hlo_stats(c1.as_text(), low1.as_text()).items()
+                                   if k != "hlo_computations"})
+    # piece 2: the consistent initial accelerations (a second, "accel"-mode set of terms)
+    t0 = time.perf_counter()
+    low2 = jax.jit(lambda p, s: dyn._initial_carry(model, "ms", p, s, jnp.float64(DT))).lower(params, st0)
+    t1 = time.perf_counter()
+    c2 = low2.compile()
+    out["initial_accelerations"] = dict(lower_s=t1 - t0, compile_s=time.perf_counter() - t1,
+                                        **{k: v for k, v in _hlo_stats(c2.as_text(), low2.as_text()).items()
+                                           if k != "hlo_computations"})
+    out["joint_groups"] = len(model.joint_groups)
+    out["unknowns"] = int(model.n_unknowns)
+    return out
+
+
+def _cantilever():
+    import numpy as np
+
+    import jfvbeam as jf
+
+    b = jf.ModelBuilder()
+    sec = jf.Section.from_constants(1e7, 1e7, 1e7, 1e3, 1e3, 1e3,
+                                    mass=jf.MassProperties(1.0, (0.0, 0.0), np.diag([1e-4, 5e-5, 5e-5])))
+    ids = b.add_beam_line("beam", (0.0, 0.0, 0.0), (1.0, 0.0, 0.0), C_N, sec)
+    b.add_clamp(ids[0])
+    b.add_force(ids[-1], force=(0.0, 0.0, 3.0), load_id="tip")
+    return b.build()
+
+
+def worker_cantilever(after_windmill, repeats):
+    import numpy as np
+
+    import jfvbeam as jf
+
+    out = {}
+    if after_windmill:
+        t0 = time.perf_counter()
+        m, p, _ = _windmill("rigid", True)
+        _simulate_windmill(m, p, t_end=0.02)
+        out["windmill_s"] = time.perf_counter() - t0
+    model, params = _cantilever()
+    t0 = time.perf_counter()
+    jf.simulate(model, params, C_T, C_DT, save_every=C_SAVE)
+    out["first_call_s"] = time.perf_counter() - t0
+    runs = []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        sim = jf.simulate(model, params, C_T, C_DT, save_every=C_SAVE)
+        runs.append(time.perf_counter() - t0)
+    n = int(round(C_T / C_DT))
+    key = next(k for k in model._cache if isinstance(k, tuple) and k[0] == "dynamic")
+    text = model._cache[key][0].lower(params, jf.initial_state(params), np.float64(C_DT), np.float64(0.6)).as_text()
+    out.update(per_step_us=1e6 * float(np.median(runs)) / n, per_step_us_min=1e6 * min(runs) / n,
+               status=sim.status.name, lowered_sha256=hashlib.sha256(text.encode()).hexdigest())
+    return out
+
+
+# ------------------------------------------------------------------------------------
+# driver
+# ------------------------------------------------------------------------------------
+def run_worker(spec, cache_dir=None):
+    env = dict(os.environ)
+    env.pop("JFVBEAM_NO_CACHE", None)
+    env.pop("JFVBEAM_CACHE_DIR", None)
+    if cache_dir is None:
+        env["JFVBEAM_NO_CACHE"] = "1"
+    else:
+        env["JFVBEAM_CACHE_DIR"] = cache_dir
+    env["PYTHONPATH"] = ROOT + os.pathsep + env.get("PYTHONPATH", "")
+    t0 = time.perf_counter()
+    r = subprocess.run([sys.executable, os.path.abspath(__file__), "--worker", json.dumps(spec)], capture_output=True,
+                       text=True, env=env, cwd=ROOT)
+    wall = time.perf_counter() - t0
+    if r.returncode != 0:
+        raise RuntimeError(f"worker {spec} failed:\n{r.stderr[-4000:]}")
+    out = json.loads(r.stdout.strip().splitlines()[-1])
+    out["process_wall_s"] = wall
+    return out
+
+
+def _cache_size(d):
+    n, size = 0, 0
+    for root, _, files in os.walk(d):
+        for f in files:
+            n += 1
+            size += os.path.getsize(os.path.join(root, f))
+    return n, size
+
+
+def main():
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--quick", action="store_true")
+    ap.add_argument("--worker")
+    a = ap.parse_args()
+    if a.worker:
+        spec = json.loads(a.worker)
+        kind = spec.pop("kind")
+        fn = dict(windmill=worker_windmill, breakdown=worker_breakdown, cantilever=worker_cantilever)[kind]
+        print(json.dumps(fn(**spec)))
+        return
+
+    import jax
+
+    t_start = time.perf_counter()
+    configs = CONFIGS[:2] if a.quick else CONFIGS
+    rounds = 2 if a.quick else 3
+    load0 = os.getloadavg()
+    tmp = tempfile.mkdtemp(prefix="jfvbeam_bench_compile_")
+    res = dict(windmill=[], cantilever={})
+    try:
+        cache_rigid_air = None
+        for blades, air in configs:
+            cache = os.path.join(tmp, f"{blades}_{'air' if air else 'vacuo'}")
+            os.makedirs(cache)
+            cold = run_worker(dict(kind="windmill", blades=blades, air=air, repeats=2), cache)
+            files, size = _cache_size(cache)
+            warm = run_worker(dict(kind="windmill", blades=blades, air=air, repeats=2), cache)
+            bd = run_worker(dict(kind="breakdown", blades=blades, air=air))
+            row = dict(blades=blades, air=air, cold=cold, warm=warm, cache_files=files, cache_bytes=size, breakdown=bd)
+            res["windmill"].append(row)
+            print(f"{blades:8s} {'air' if air else 'vacuo':6s} compile cold {cold['compile_s']:6.1f} s  warm "
+                  f"{warm['compile_s']:5.2f} s  run {cold['run_s']:5.2f} s ({cold['ms_per_step']:.2f} ms/step)  "
+                  f"lower {bd['lower_s']:.1f} s + XLA {bd['compile_s']:.1f} s", flush=True)
+            if blades == "rigid" and air:
+                cache_rigid_air = cache
+        # cantilever with / without the other kinds, alternated; the windmill from the warm cache
+        ccache = cache_rigid_air or os.path.join(tmp, "cantilever")
+        os.makedirs(ccache, exist_ok=True)
+        cold_c = run_worker(dict(kind="cantilever", after_windmill=False, repeats=C_REPEATS), ccache)
+        fresh, after = [], []
+        for _ in range(rounds):
+            fresh.append(run_worker(dict(kind="cantilever", after_windmill=False, repeats=C_REPEATS), ccache))
+            after.append(run_worker(dict(kind="cantilever", after_windmill=True, repeats=C_REPEATS), ccache))
+        import numpy as np
+
+        f_us = float(np.median([r["per_step_us"] for r in fresh]))
+        a_us = float(np.median([r["per_step_us"] for r in after]))
+        res["cantilever"] = dict(
+            model=f"{C_N} beams, lumped inertia, clamped, tip force; {int(round(C_T / C_DT))} steps of {C_DT} s",
+            first_call_cold_cache_s=cold_c["first_call_s"], first_call_warm_cache_s=fresh[0]["first_call_s"],
+            fresh_per_step_us=f_us, after_windmill_per_step_us=a_us, ratio=a_us / f_us,
+            same_lowered_code=len({r["lowered_sha256"] for r in fresh + after + [cold_c]}) == 1,
+            rounds=dict(fresh=fresh, after_windmill=after))
+    finally:
+        shutil.rmtree(tmp, ignore_errors=True)
+
+    res["meta"] = dict(
+        command="python benchmarks/bench_compile.py" + (" --quick" if a.quick else ""),
+        date=time.strftime("%Y-%m-%d %H:%M:%S"), jax=jax.__version__, python=platform.python_version(),
+        machine=platform.machine(), cpus=os.cpu_count(), load_avg_start=load0, load_avg_end=os.getloadavg(),
+        xla_flags=os.environ.get("XLA_FLAGS", ""), total_wall_s=time.perf_counter() - t_start,
+        windmill_t_end_s=T_END, windmill_dt_s=DT, target_compile_s=5.0)
+    os.makedirs(os.path.join(HERE, "results"), exist_ok=True)
+    path = os.path.join(HERE, "results", "bench_compile_quick.json" if a.quick else "bench_compile.json")
+    with open(path, "w") as f:
+        json.dump(res, f, indent=1)
+    c = res["cantilever"]
+    print("\nWindmill compile time (s), jfvbeam.simulate as run_case uses it; run = %g simulated s, dt %g" % (T_END, DT))
+    hdr = ("blades", "air", "setup", "cold", "warm", "run", "ms/step", "lower", "XLA", "HLO ops", "instr",
+           "whiles", "rj XLA", "init XLA")
+    print(("{:8s} {:5s}" + " {:>8s}" * (len(hdr) - 2)).format(*hdr))
+    for r in res["windmill"]:
+        b = r["breakdown"]
+        print(("{:8s} {:5s}" + " {:8.2f}" * 7 + " {:8d} {:8d} {:8d} {:8.2f} {:8.2f}").format(
+            r["blades"], "yes" if r["air"] else "no", r["cold"]["setup_s"], r["cold"]["compile_s"],
+            r["warm"]["compile_s"], r["cold"]["run_s"], r["cold"]["ms_per_step"], b["lower_s"], b["compile_s"],
+            b["stablehlo_ops"], b["hlo_instructions"], b["hlo_while_loops"], b["step_jacobian"]["compile_s"],
+            b["initial_accelerations"]["compile_s"]))
+    print("  HLO instructions per element scope:")
+    for r in res["windmill"]:
+        b = r["breakdown"]
+        print(f"  {r['blades']:8s} {'air' if r['air'] else 'vacuo':6s} {b['hlo_instructions_per_scope']}  outside "
+              f"{b['hlo_instructions_outside_element_scopes']}")
+    print(f"\nCantilever ({c['model']}): per step {c['fresh_per_step_us']:.1f} us in a fresh process, "
+          f"{c['after_windmill_per_step_us']:.1f} us after a windmill in the same process: ratio {c['ratio']:.3f} "
+          f"({'within' if abs(c['ratio'] - 1) < 0.05 else 'OUTSIDE'} 5 %); same lowered code: {c['same_lowered_code']}; "
+          f"first call {c['first_call_cold_cache_s']:.1f} s cold cache, {c['first_call_warm_cache_s']:.1f} s warm")
+
+    print(f"\nwrote {path} ({res['meta']['total_wall_s']:.0f} s)")
+
+
+if __name__ == "__main__":
+    main()
