@@ -252,7 +252,8 @@ def test_frequency_homogeneity_exact(modal):
     np.testing.assert_allclose(lhs, np.asarray(f(p)) / 2, rtol=1e-10)
 
 
-@pytest.mark.parametrize("kind", ["stiffness", "mass", "geometry"])
+@pytest.mark.parametrize("kind", ["stiffness", pytest.param("mass", marks=pytest.mark.slow),
+                                  pytest.param("geometry", marks=pytest.mark.slow)])
 def test_frequency_gradient_against_finite_differences(modal, kind):
     m, p, f = modal
     dp = direction(p, kind)
@@ -333,7 +334,8 @@ def dynamic():
 @pytest.mark.parametrize("case,kind", [
     # the jointed pendulum in the default run; the cantilever (~75 s of compiles) is slow
     pytest.param(0, "stiffness", marks=pytest.mark.slow), pytest.param(0, "mass", marks=pytest.mark.slow),
-    (1, "stiffness"), (1, "body"), (1, "geometry")])
+    pytest.param(1, "stiffness", marks=pytest.mark.slow), (1, "body"),
+    pytest.param(1, "geometry", marks=pytest.mark.slow)])
 def test_dynamic_gradient_against_finite_differences(dynamic, case, kind):
     m, p, f = dynamic[case]
     dp = direction(p, kind)
