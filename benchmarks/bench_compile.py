@@ -226,6 +226,23 @@ def worker_cantilever(after_windmill, repeats):
     return out
 
 
+def cantilever_summary(fresh, after, cold):
+    """Medians over rounds of the per-process median step times, and the median over rounds
+    of the paired ratio of the per-process best (least disturbed) step times."""
+    import numpy as np
+
+    f_us = float(np.median([r["per_step_us"] for r in fresh]))
+    a_us = float(np.median([r["per_step_us"] for r in after]))
+    paired = [a["per_step_us_min"] / f["per_step_us_min"] for f, a in zip(fresh, after)]
+    return dict(
+        model=f"{C_N} beams, lumped inertia, clamped, tip force; {int(round(C_T / C_DT))} steps of {C_DT} s",
+        first_call_cold_cache_s=cold["first_call_s"], first_call_warm_cache_s=fresh[0]["first_call_s"],
+        fresh_per_step_us=f_us, after_windmill_per_step_us=a_us, ratio=a_us / f_us,
+        ratio_of_best_paired=float(np.median(paired)), paired_best_ratios=paired,
+        same_lowered_code=len({r["lowered_sha256"] for r in fresh + after + [cold]}) == 1,
+        rounds=dict(fresh=fresh, after_windmill=after, cold_cache=cold))
+
+
 # ------------------------------------------------------------------------------------
 # driver
 # ------------------------------------------------------------------------------------
@@ -304,14 +321,7 @@ def main():
             after.append(run_worker(dict(kind="cantilever", after_windmill=True, repeats=C_REPEATS), ccache))
         import numpy as np
 
-        f_us = float(np.median([r["per_step_us"] for r in fresh]))
-        a_us = float(np.median([r["per_step_us"] for r in after]))
-        res["cantilever"] = dict(
-            model=f"{C_N} beams, lumped inertia, clamped, tip force; {int(round(C_T / C_DT))} steps of {C_DT} s",
-            first_call_cold_cache_s=cold_c["first_call_s"], first_call_warm_cache_s=fresh[0]["first_call_s"],
-            fresh_per_step_us=f_us, after_windmill_per_step_us=a_us, ratio=a_us / f_us,
-            same_lowered_code=len({r["lowered_sha256"] for r in fresh + after + [cold_c]}) == 1,
-            rounds=dict(fresh=fresh, after_windmill=after))
+        res["cantilever"] = cantilever_summary(fresh, after, cold_c)
     finally:
         shutil.rmtree(tmp, ignore_errors=True)
 
@@ -343,8 +353,9 @@ def main():
         print(f"  {r['blades']:8s} {'air' if r['air'] else 'vacuo':6s} {b['hlo_instructions_per_scope']}  outside "
               f"{b['hlo_instructions_outside_element_scopes']}")
     print(f"\nCantilever ({c['model']}): per step {c['fresh_per_step_us']:.1f} us in a fresh process, "
-          f"{c['after_windmill_per_step_us']:.1f} us after a windmill in the same process: ratio {c['ratio']:.3f} "
-          f"({'within' if abs(c['ratio'] - 1) < 0.05 else 'OUTSIDE'} 5 %); same lowered code: {c['same_lowered_code']}; "
+          f"{c['after_windmill_per_step_us']:.1f} us after a windmill in the same process (medians): ratio "
+          f"{c['ratio']:.3f}; best-of-{C_REPEATS} paired per round: ratio {c['ratio_of_best_paired']:.3f} "
+          f"({'within' if abs(c['ratio_of_best_paired'] - 1) < 0.05 else 'OUTSIDE'} 5 %); same lowered code: {c['same_lowered_code']}; "
           f"first call {c['first_call_cold_cache_s']:.1f} s cold cache, {c['first_call_warm_cache_s']:.1f} s warm")
 
     print(f"\nwrote {path} ({res['meta']['total_wall_s']:.0f} s)")

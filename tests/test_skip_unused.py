@@ -152,7 +152,7 @@ def cantilever_scene():
 
 
 def time_cantilever(repeats=REPEATS):
-    """(median seconds per step, sha256 of the cantilever's lowered simulate code)."""
+    """(median seconds per step, sha256 of the cantilever's lowered simulate code, best seconds per step)."""
     model, params = cantilever_scene()
     n_steps = int(round(T_END / DT))
     jf.simulate(model, params, T_END, DT, save_every=SAVE)  # compile (or load from the cache)
@@ -165,7 +165,7 @@ def time_cantilever(repeats=REPEATS):
     key = next(k for k in model._cache if isinstance(k, tuple) and k[0] == "dynamic")
     st0 = jf.initial_state(params)
     text = model._cache[key][0].lower(params, st0, np.float64(DT), np.float64(0.6)).as_text()
-    return float(np.median(runs)) / n_steps, hashlib.sha256(text.encode()).hexdigest()
+    return float(np.median(runs)) / n_steps, hashlib.sha256(text.encode()).hexdigest(), min(runs) / n_steps
 
 
 def fresh_process_cantilever():
@@ -191,14 +191,15 @@ def build_and_run_windmill():
 def test_cantilever_step_cost_unaffected_by_other_kinds():
     fresh = fresh_process_cantilever()
     build_and_run_windmill()
-    per_step, digest = time_cantilever()
+    per_step, digest, best = time_cantilever()
     ratio = per_step / fresh["per_step_s"]
     if ratio > 1.3 or ratio < 1 / 1.3:  # a busy machine: measure both sides once more
         fresh = fresh_process_cantilever()
-        per_step, digest = time_cantilever()
+        per_step, digest, best = time_cantilever()
         ratio = per_step / fresh["per_step_s"]
-    print(f"cantilever per step: fresh process {1e6 * fresh['per_step_s']:.1f} us, after a windmill "
-          f"{1e6 * per_step:.1f} us, ratio {ratio:.3f}")
+    print(f"cantilever per step (median of {REPEATS}): fresh process {1e6 * fresh['per_step_s']:.1f} us, after a "
+          f"windmill {1e6 * per_step:.1f} us, ratio {ratio:.3f}; best of {REPEATS}: ratio "
+          f"{best / fresh['best_per_step_s']:.3f}")
     # the code is the same: nothing of the windmill's kinds leaks into the cantilever
     assert digest == fresh["lowered_sha256"]
     assert 1 / 1.3 < ratio < 1.3
@@ -206,5 +207,5 @@ def test_cantilever_step_cost_unaffected_by_other_kinds():
 
 if __name__ == "__main__":
     if "--cantilever" in sys.argv:
-        s, d = time_cantilever()
-        print(json.dumps(dict(per_step_s=s, lowered_sha256=d)))
+        s, d, b = time_cantilever()
+        print(json.dumps(dict(per_step_s=s, lowered_sha256=d, best_per_step_s=b)))
