@@ -20,6 +20,7 @@ masses.  Compiled functions are shared through module fixtures.
 
 from __future__ import annotations
 
+import os
 import time
 
 import jax
@@ -431,7 +432,21 @@ def test_sweep_shards_over_devices():
 def test_static_aeroelastic_gradient_against_finite_differences():
     """A flexible wing in a wind at 6 degrees (static aeroelastic twist and bending):
     derivatives with respect to the aerodynamic data (chord, twist, air density, wind,
-    the airfoil table's coefficients) against finite differences, both modes."""
+    the airfoil table's coefficients) against finite differences, both modes.
+
+    Run in a fresh process: in the full 2-core CI run (never alone, never locally) XLA
+    segfaulted twice while compiling this case's reverse-mode program late in a long
+    pytest process; isolated, it passes (cause not found yet: see the session note)."""
+    import subprocess
+    import sys
+
+    r = subprocess.run([sys.executable, "-c", "import test_gradients as t; t.aeroelastic_check()"],
+                       cwd=os.path.dirname(os.path.abspath(__file__)), capture_output=True, text=True, timeout=900)
+    print(r.stdout)
+    assert r.returncode == 0, r.stdout + r.stderr
+
+
+def aeroelastic_check():
     b = jf.ModelBuilder()
     ids = b.add_beam_line("w", (0.0, 0.0, 0.0), (2.0, 0.0, 0.0), 2, jf.Section.from_constants(1e7, 1e6, 1e6, 60.0, 300.0, 3e3))
     b.add_clamp(ids[0])
