@@ -74,6 +74,17 @@ def rev_dot(f, p, dp):
     return out.reshape(y.shape)
 
 
+def check_gradient(f, p, dp, label, jvp=None):
+    """Forward mode against central differences (1e-6) and against reverse mode (1e-10)."""
+    jvp = jvp or (lambda p, d: jax.jvp(f, (p,), (d,))[1])
+    fw = np.asarray(jvp(p, dp))
+    rv = rev_dot(f, p, dp)
+    err = fd_best(f, p, dp, fw)
+    print(f"{label}: finite differences {err:.2e}, forward vs reverse {np.max(np.abs(fw - rv)) / np.max(np.abs(fw)):.2e}")
+    assert err < 1e-6
+    assert np.max(np.abs(fw - rv)) <= 1e-10 * np.max(np.abs(fw))
+
+
 def sym_perturbation(D, rel):
     """A random symmetric perturbation of each 6x6 law, entries scaled by sqrt(D_ii D_jj)."""
     A = RNG.standard_normal(D.shape)
@@ -135,14 +146,7 @@ def cantilever():
 @pytest.mark.parametrize("kind", ["stiffness", "geometry", "offset", "loads"])
 def test_static_gradient_against_finite_differences(cantilever, kind):
     m, p, f, _ = cantilever
-    dp = direction(p, kind)
-    fw = np.asarray(jax.jit(lambda p, d: jax.jvp(f, (p,), (d,))[1])(p, dp))
-    rv = rev_dot(f, p, dp)
-    err = fd_best(f, p, dp, fw)
-    print(f"{kind}: finite differences {err:.2e}, forward vs reverse "
-          f"{np.max(np.abs(fw - rv)) / np.max(np.abs(fw)):.2e}")
-    assert err < 1e-6
-    assert np.max(np.abs(fw - rv)) <= 1e-10 * np.max(np.abs(fw))
+    check_gradient(f, p, direction(p, kind), kind, jax.jit(lambda p, d: jax.jvp(f, (p,), (d,))[1]))
 
 
 def test_static_status_is_success(cantilever):
@@ -198,13 +202,7 @@ def jointed():
 @pytest.mark.parametrize("kind", ["stiffness", "geometry", "loads"])
 def test_static_gradient_with_joints(jointed, kind):
     m, p, f = jointed
-    dp = direction(p, kind)
-    fw = np.asarray(jax.jvp(f, (p,), (dp,))[1])
-    rv = rev_dot(f, p, dp)
-    err = fd_best(f, p, dp, fw)
-    print(f"joints, {kind}: finite differences {err:.2e}")
-    assert err < 1e-6
-    assert np.max(np.abs(fw - rv)) <= 1e-10 * np.max(np.abs(fw))
+    check_gradient(f, p, direction(p, kind), f"joints, {kind}")
 
 
 def test_static_gradient_cost(cantilever):
@@ -257,13 +255,7 @@ def test_frequency_homogeneity_exact(modal):
                                   pytest.param("geometry", marks=pytest.mark.slow)])
 def test_frequency_gradient_against_finite_differences(modal, kind):
     m, p, f = modal
-    dp = direction(p, kind)
-    fw = np.asarray(jax.jvp(f, (p,), (dp,))[1])
-    rv = rev_dot(f, p, dp)
-    err = fd_best(f, p, dp, fw)
-    print(f"modal, {kind}: finite differences {err:.2e}")
-    assert err < 1e-6
-    assert np.max(np.abs(fw - rv)) <= 1e-10 * np.max(np.abs(fw))
+    check_gradient(f, p, direction(p, kind), f"modal, {kind}")
 
 
 @pytest.mark.slow  # ~110 s on 2 cores (compiles IFT through the equilibrium inside the eigenproblem)
@@ -339,14 +331,8 @@ def dynamic():
     pytest.param(1, "geometry", marks=pytest.mark.slow)])
 def test_dynamic_gradient_against_finite_differences(dynamic, case, kind):
     m, p, f = dynamic[case]
-    dp = direction(p, kind)
-    fw = np.asarray(jax.jit(lambda p, d: jax.jvp(f, (p,), (d,))[1])(p, dp))
-    rv = rev_dot(f, p, dp)
-    err = fd_best(f, p, dp, fw)
-    print(f"dynamic case {case}, {kind}: finite differences {err:.2e}, forward vs reverse "
-          f"{np.max(np.abs(fw - rv)) / np.max(np.abs(fw)):.2e}")
-    assert err < 1e-6
-    assert np.max(np.abs(fw - rv)) <= 1e-10 * np.max(np.abs(fw))
+    check_gradient(f, p, direction(p, kind), f"dynamic case {case}, {kind}",
+                   jax.jit(lambda p, d: jax.jvp(f, (p,), (d,))[1]))
 
 
 # ----------------------------------------------------------------------------------------
