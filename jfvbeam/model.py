@@ -9,7 +9,7 @@ never recompiles.  Units are SI; positions and loads are in the global frame unl
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import NamedTuple
 
 import jax
@@ -95,6 +95,13 @@ def with_rotating_frame(params: Params, omega, centre=(0.0, 0.0, 0.0)) -> Params
     return params._replace(frame=RotatingFrame(om, jnp.asarray(centre, dtype=float).reshape(3)))
 
 
+class _NoStore(dict):
+    """The cache of a model's view (see :meth:`Model.cached`): it keeps nothing."""
+
+    def __setitem__(self, key, value):
+        pass
+
+
 @dataclass(frozen=True, eq=False)
 class Model:
     """Static topology of a built model (never traced).
@@ -123,6 +130,23 @@ class Model:
     aero_ids: tuple = ()  # aerodynamic element ids: beams' first, then bodies'
     wind_time_kind: str = "constant"
     _cache: dict = field(default_factory=dict, repr=False)
+
+    def cached(self, key, build):
+        """``build(view)``, computed once per ``key`` and kept on this model.
+
+        ``view`` is a copy of the model that shares all its data but not this cache (and
+        stores nothing itself), so what is cached (jitted closures over the model) holds no
+        reference back to the model: a model and its compiled functions are freed by
+        reference counting, never left to the cycle collector.  That matters: jaxlib can
+        crash (segfault, or corrupt the interpreter) when the cycle collector frees a
+        jitted function during another jit's cache lookup (jax-ml/jax#38281).
+        """
+        try:
+            return self._cache[key]
+        except KeyError:
+            value = build(replace(self, _cache=_NoStore()))
+            self._cache[key] = value
+            return value
 
     @property
     def has_aero(self):

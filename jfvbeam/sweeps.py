@@ -7,6 +7,7 @@ code; solvers return a per-member status, so one failed member does not affect t
 
 from __future__ import annotations
 
+from collections import OrderedDict
 from typing import Callable, Sequence
 
 import jax
@@ -27,7 +28,10 @@ def unstack(batch, n: int | None = None):
     return [jax.tree_util.tree_map(lambda a, i=i: a[i], batch) for i in range(n)]
 
 
-_COMPILED: dict = {}
+# jit(vmap(fn)) of the most recently swept functions; bounded, so closures over models are
+# released (by reference counting) once they drop out
+_COMPILED: OrderedDict = OrderedDict()
+_KEEP = 16
 
 
 def sweep(fn: Callable, batch, *, devices: Sequence | None = None):
@@ -49,9 +53,10 @@ def sweep(fn: Callable, batch, *, devices: Sequence | None = None):
     pad = (-n) % nd
     if pad:
         batch = jax.tree_util.tree_map(lambda a: jnp.concatenate([a, jnp.repeat(a[-1:], pad, 0)]), batch)
-    f = _COMPILED.get(fn)
-    if f is None:
-        f = _COMPILED[fn] = jax.jit(jax.vmap(fn))
+    f = _COMPILED.pop(fn, None) or jax.jit(jax.vmap(fn))
+    _COMPILED[fn] = f
+    while len(_COMPILED) > _KEEP:
+        _COMPILED.popitem(last=False)
     if nd == 1:
         out = f(batch)
     else:

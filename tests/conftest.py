@@ -1,6 +1,9 @@
 """Shared test set-up: float64, persistent compilation cache (via jfvbeam), plotting off-screen."""
 
+import gc
 import os
+
+import pytest
 
 os.environ.setdefault("MPLBACKEND", "Agg")
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
@@ -12,3 +15,18 @@ if os.environ.get("CI"):
     os.environ.setdefault("JFVBEAM_NO_CACHE", "1")
 
 import jfvbeam  # noqa: E402,F401  (enables float64 and the compilation cache)
+
+
+@pytest.fixture(autouse=True)
+def _cycle_collection_between_tests():
+    """Run each test with the cycle collector off and collect after it.
+
+    jaxlib can crash when the cycle collector frees a jitted function during another jit's
+    cache lookup (jax-ml/jax#38281); three CI runs died that way.  jfvbeam itself leaves no
+    such cycles (tests/test_model_lifetime.py), but tests and third-party code may; collected
+    here, between tests, no lookup is under way.
+    """
+    gc.disable()
+    yield
+    gc.enable()
+    gc.collect()

@@ -65,9 +65,7 @@ def _matrices(model: Model):
 def solve_buckling(model: Model, params: Params, n_modes: int | None = None) -> BucklingResult:
     """Critical load factors of the reference load ``params.loads`` and buckling modes."""
     model.require_grounded("buckling analysis")
-    fn = model._cache.get("buckling")
-    if fn is None:
-        fn = model._cache["buckling"] = jax.jit(_matrices(model))
+    fn = model.cached("buckling", lambda mv: jax.jit(_matrices(mv)))
     K0, Ks = (np.asarray(a) for a in fn(params))
     free = model.free_dofs
     # equilibrate K0 (rows, columns) before solving: shear-stiff sections give entries

@@ -806,10 +806,8 @@ def trajectory(model: Model, params: Params, t_end: float, dt: float, *, integra
     """
     n_steps, n_out = _check_run(integrator, dt, rho_inf, t_end, save_every)
     key = ("trajectory", integrator, newton_options, int(save_every), n_out, n_steps, bool(checkpoint))
-    go = model._cache.get(key)
-    if go is None:
-        go = model._cache[key] = _runner(model, integrator, newton_options, int(save_every), n_out, n_steps, 0,
-                                         False, True, bool(checkpoint))
+    go = model.cached(key, lambda mv: _runner(mv, integrator, newton_options, int(save_every), n_out, n_steps, 0,
+                                              False, True, bool(checkpoint)))
     st0 = initial_state(params) if state is None else state._replace(loads=initial_state(params).loads)
     carry, outs = go(params, st0, jnp.float64(dt), jnp.float64(rho_inf))
     return outs, carry.status
@@ -851,11 +849,13 @@ def simulate(model: Model, params: Params, t_end: float, dt: float, *, integrato
             raise ValueError(f"restart at t = {t0} s: t_end = {t_end} must be later")
     n_steps, n_out = _check_run(integrator, dt, rho_inf, t_end - t0, save_every)
     key = ("dynamic", integrator, newton_options, int(save_every), n_out, n_steps, int(max_cuts), bool(progress))
-    fns = model._cache.get(key)
-    if fns is None:
-        go = _runner(model, integrator, newton_options, int(save_every), n_out, n_steps, int(max_cuts),
-                     bool(progress), False)
-        fns = model._cache[key] = (jax.jit(go), jax.jit(go.resume))
+
+    def build(mv):
+        go = _runner(mv, integrator, newton_options, int(save_every), n_out, n_steps, int(max_cuts), bool(progress),
+                     False)
+        return jax.jit(go), jax.jit(go.resume)
+
+    fns = model.cached(key, build)
     if restart is None:
         st0 = initial_state(params) if state is None else state._replace(loads=initial_state(params).loads)
         carry, outs = fns[0](params, st0, jnp.float64(dt), jnp.float64(rho_inf))

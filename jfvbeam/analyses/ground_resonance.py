@@ -488,10 +488,10 @@ def support_from_model(red: SupportReduction, params, reduction="guyan") -> Supp
     if fn is None:
         from .modal import linearize
 
-        q, T, Phi = red.q, jnp.asarray(red.T), jnp.asarray(red.Phi)
+        model, q, T, Phi = red.model, red.q, jnp.asarray(red.T), jnp.asarray(red.Phi)
 
-        def build(p):
-            M, C, K = linearize(red.model, p)
+        def build(p):  # no reference to red: red._fn holds this function
+            M, C, K = linearize(model, p)
             Mr, Cr, Kr = (T.T @ A[jnp.ix_(q, q)] @ T for A in (M, C, K))
             if reduction == "none":
                 return Support(Mr, Cr, Kr, Phi)
@@ -512,8 +512,8 @@ def rotor_from_bodies(model, params, hub, blade_roots, shaft=(1.0, 0.0, 0.0), la
     direction, inertia about the lag axis, hinge offset from the shaft through the hub
     node (pure jnp in ``params``; the blades must be alike, checked when concrete)."""
     key = ("ground_resonance_rotor", hub, tuple(blade_roots), tuple(np.asarray(shaft, float).tolist()))
-    fn = model._cache.get(key)
-    if fn is None:
+
+    def build(model):
         a = jnp.asarray(shaft, float) / np.linalg.norm(shaft)
         bn = list(np.asarray(model.body_nodes))
         nodes = [model.node(r) for r in blade_roots]
@@ -532,8 +532,9 @@ def rotor_from_bodies(model, params, hub, blade_roots, shaft=(1.0, 0.0, 0.0), la
                 out.append(jnp.stack([p.bodies.mass[k], p.bodies.S[k] @ d, al @ p.bodies.J[k] @ al, e]))
             return jnp.stack(out)
 
-        fn = model._cache[key] = jax.jit(values)
-    vals = fn(params)
+        return jax.jit(values)
+
+    vals = model.cached(key, build)(params)
     if not isinstance(vals, jax.core.Tracer):
         v = np.asarray(vals)
         if np.max(np.abs(v - v[0])) > 1e-9 * np.abs(v[0]).max():
@@ -546,11 +547,8 @@ def rotor_from_bodies(model, params, hub, blade_roots, shaft=(1.0, 0.0, 0.0), la
 def windmill_support(model, ids, params):
     """:class:`SupportReduction` of the windmill of :mod:`jfvbeam.examples.windmill`
     (cached on the model)."""
-    red = model._cache.get("ground_resonance_support")
-    if red is None:
-        red = model._cache["ground_resonance_support"] = prepare_support(model, params, ids["hub"],
-                                                                        ids["blade_roots"])
-    return red
+    return model.cached("ground_resonance_support",
+                        lambda mv: prepare_support(mv, params, ids["hub"], ids["blade_roots"]))
 
 
 def from_windmill(model, params, ids, lag_stiffness=0.0, lag_damping=0.0, reduction="guyan") -> GroundResonanceModel:

@@ -89,6 +89,11 @@ class ModalResult:
     node_ids: tuple
 
 
+def _jitted_linearize(model: Model):
+    """``jax.jit`` of :func:`linearize` for this model (cached on it)."""
+    return model.cached("linearize", lambda mv: jax.jit(lambda p, s, m: linearize(mv, p, s, m)))
+
+
 def _label(shape, R, L):
     u = np.einsum("nji,nj->ni", R, shape[:, :3])
     p = np.einsum("nji,nj->ni", R, shape[:, 3:]) * L
@@ -116,10 +121,7 @@ def solve_modes(model: Model, params: Params, state=None, n_modes: int | None = 
 
         warnings.warn("solve_modes: a State carries no joint multipliers; pass the StaticSolution so that "
                       "loaded joints contribute their geometric stiffness", stacklevel=2)
-    key = "linearize"
-    fn = model._cache.get(key)
-    if fn is None:
-        fn = model._cache[key] = jax.jit(lambda p, s, m: linearize(model, p, s, m))
+    fn = _jitted_linearize(model)
     st = initial_state(params) if state is None else state
     M, C, K = (np.asarray(a) for a in fn(params, st, lam))
     free = model.free_dofs
@@ -275,9 +277,7 @@ def eigen_structure(model: Model, params: Params, state: State | None = None, mu
     if any(isinstance(x, jax.core.Tracer) for x in jax.tree_util.tree_leaves((params, state, multipliers))):
         raise TypeError("eigenvalues() under jit/vmap/grad needs structure=eigen_structure(model, params) "
                         "computed beforehand from concrete parameters")
-    fn = model._cache.get("linearize")
-    if fn is None:
-        fn = model._cache["linearize"] = jax.jit(lambda p, s, m: linearize(model, p, s, m))
+    fn = _jitted_linearize(model)
     st = initial_state(params) if state is None else state
     lam = jnp.zeros(model.n_multipliers) if multipliers is None else multipliers
     M, _, K = fn(params, st, lam)

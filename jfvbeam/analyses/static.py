@@ -179,10 +179,8 @@ def state_multipliers(state, nm):
 
 
 def _solution(model: Model, params: Params, state: State, status, steps=0, its=0, multipliers=None) -> StaticSolution:
-    fn = model._cache.get("evaluate")
-    if fn is None:
-        fn = model._cache["evaluate"] = jax.jit(lambda p, s, m: (evaluate(model, p, s),
-                                                                 joint_reactions(model, p, s, m)))
+    fn = model.cached("evaluate", lambda mv: jax.jit(lambda p, s, m: (evaluate(mv, p, s),
+                                                                     joint_reactions(mv, p, s, m))))
     lam = jnp.zeros(model.n_multipliers) if multipliers is None else multipliers
     (r, sec), jr = fn(params, state, lam)
     r = np.asarray(r)
@@ -221,9 +219,7 @@ def solve_static(model: Model, params: Params, state: State | None = None, *, st
     model.require_grounded("static analysis")
     state = initial_state(params) if state is None else state
     key = ("static", newton_options, int(max_steps))
-    fn = model._cache.get(key)
-    if fn is None:
-        fn = model._cache[key] = jax.jit(_static_path(model, newton_options, int(max_steps)))
+    fn = model.cached(key, lambda mv: jax.jit(_static_path(mv, newton_options, int(max_steps))))
     out = fn(params, state, jnp.float64(1.0 / steps), jnp.float64(min_step))
     status = Status(int(out.status))
     if status != Status.SUCCESS and raise_on_failure:
@@ -274,9 +270,7 @@ def solve_linear_static(model: Model, params: Params) -> StaticSolution:
     linearised ones.
     """
     model.require_grounded("linear static analysis")
-    fn = model._cache.get("linear")
-    if fn is None:
-        fn = model._cache["linear"] = jax.jit(_linear_system(model))
+    fn = model.cached("linear", lambda mv: jax.jit(_linear_system(mv)))
     q, reac, sec, jr = fn(params)
     q = np.asarray(q)
     reac = np.asarray(reac)
@@ -367,13 +361,9 @@ def equilibrium(model: Model, params: Params, *, steps: int = 1, min_step: float
     otherwise).
     """
     key = ("static", newton_options, int(max_steps))
-    path = model._cache.get(("static-path",) + key[1:])
-    if path is None:
-        path = model._cache[("static-path",) + key[1:]] = _static_path(model, newton_options, int(max_steps))
-    rkey = ("equilibrium-root", newton_options)
-    if rkey not in model._cache:
-        model._cache[rkey] = _equilibrium_root(model, newton_options)
-    root, reference = model._cache[rkey]
+    path = model.cached(("static-path",) + key[1:], lambda mv: _static_path(mv, newton_options, int(max_steps)))
+    root, reference = model.cached(("equilibrium-root", newton_options),
+                                   lambda mv: _equilibrium_root(mv, newton_options))
     frozen = jax.lax.stop_gradient(params)
     out = path(frozen, initial_state(frozen), jnp.float64(1.0 / int(steps)), jnp.float64(min_step))
     z0, angle = _total_increment(model, frozen, out.state, out.multipliers)
