@@ -5,6 +5,7 @@ forces in the section frame.
 * :func:`deformed_shape` — 3D beam lines (deformed and reference) with node triads;
 * :func:`internal_forces` — N, T2, T3, Mt, M2, M3 against the arc length;
 * :func:`time_history` — a node quantity against time; :func:`energies`;
+* :func:`section_history` — the internal forces at one evaluation point against time;
 * :func:`hub_path` — a node's path in a plane;
 * :func:`mode_shape` — 3D mode shape over its reference configuration;
 * :func:`campbell`, :func:`random_response` — the Campbell and PSD plots of
@@ -17,7 +18,7 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["deformed_shape", "internal_forces", "time_history", "energies", "hub_path", "mode_shape", "campbell",
+__all__ = ["deformed_shape", "internal_forces", "time_history", "section_history", "energies", "hub_path", "mode_shape", "campbell",
            "random_response", "plot_campbell", "plot_random_response"]
 
 TRIAD_COLOURS = ("tab:red", "tab:green", "tab:blue")  # e1, e2, e3
@@ -219,6 +220,37 @@ def time_history(sim, node, quantity="position", components=(0, 1, 2), ax=None):
     ax.set_title(f"node {node!r}: {desc}")
     ax.legend(fontsize=8)
     ax.grid(alpha=0.3)
+    return fig
+
+
+def section_history(sim, beam, point=0, frame="global", title=None):
+    """Internal force (N) and moment (N m) at evaluation point ``point`` (0 or 1) of beam
+    ``beam`` (id) of a :class:`~jfvbeam.Simulation` against time: two panels, the x, y, z
+    components (``frame="global"``) or N, T2, T3 / Mt, M2, M3 (``"local"``, section
+    frame).  Returns the Figure."""
+    plt = _plt()
+    if frame not in ("local", "global"):
+        raise ValueError(f"frame must be 'local' or 'global', got {frame!r}")
+    if point not in (0, 1):
+        raise ValueError(f"point must be 0 or 1 (the beam's two evaluation points), got {point!r}")
+    e = sim.model.beam(beam)
+    if frame == "local":
+        F, M = sim.section_force_local[:, e, point], sim.section_moment_local[:, e, point]
+        names = [n for n, _ in _FORCE_LABELS]
+    else:
+        F, M = sim.section_force[:, e, point], sim.section_moment[:, e, point]
+        names = [f"{q}{c}" for q in "FM" for c in "xyz"]
+    fig, ax = plt.subplots(2, 1, figsize=(7, 5.5), sharex=True)
+    for a, y, lab, unit in ((ax[0], F, names[:3], "N"), (ax[1], M, names[3:], "N m")):
+        for c in range(3):
+            a.plot(sim.time, y[:, c], label=lab[c])
+        a.set_ylabel(f"{'force' if unit == 'N' else 'moment'} [{unit}]")
+        a.legend(fontsize=8, ncol=3)
+        a.grid(alpha=0.3)
+    ax[1].set_xlabel("time [s]")
+    s = float(np.asarray(sim.model.beam_arclength)[e, point])
+    ax[0].set_title(title if title is not None else
+                    f"beam {beam!r}, evaluation point {point} (s = {s:.4g} m), {frame} frame")
     return fig
 
 

@@ -149,6 +149,25 @@ def test_time_history_energies_and_path(pendulum):
     np.testing.assert_array_equal(fig.axes[0].lines[0].get_ydata(), sim.position[:, i, 2])
 
 
+def test_section_history(pendulum):
+    model, params, sim = pendulum
+    e = model.beam(("arm", "beam", 1))
+    fig = plotting.section_history(sim, ("arm", "beam", 1), point=1)
+    top, bottom = fig.axes
+    assert len(top.lines) == 3 and len(bottom.lines) == 3
+    for c in range(3):
+        np.testing.assert_array_equal(top.lines[c].get_xdata(), sim.time)
+        np.testing.assert_array_equal(top.lines[c].get_ydata(), sim.section_force[:, e, 1, c])
+        np.testing.assert_array_equal(bottom.lines[c].get_ydata(), sim.section_moment[:, e, 1, c])
+    fig = plotting.section_history(sim, ("arm", "beam", 1), frame="local")
+    np.testing.assert_array_equal(fig.axes[0].lines[0].get_ydata(), sim.section_force_local[:, e, 0, 0])
+    assert fig.axes[0].lines[0].get_label() == "N"
+    with pytest.raises(ValueError, match="point"):
+        plotting.section_history(sim, ("arm", "beam", 1), point=2)
+    with pytest.raises(KeyError, match="unknown beam"):
+        plotting.section_history(sim, "tower")
+
+
 def test_mode_shape(cantilever):
     model, params, _, modes = cantilever
     fig = plotting.mode_shape(model, modes, 0, params)

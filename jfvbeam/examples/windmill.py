@@ -253,7 +253,8 @@ CASES = {
 
 def run_case(case, blades="rigid", dt=0.005, rho_inf=0.6, t_end=None, collective_deg=2.0, progress=False,
              integrator="ms", save_every=2, fit_from=None, tower_damping=0.0, omega=None, inflow="none"):
-    """Run one of :data:`CASES`; returns ``(outputs dict, GrowthRate, sim, info)``.
+    """Run one of :data:`CASES`; returns ``(outputs dict, GrowthRate, sim, info)`` (``info``:
+    the case's settings, status, aerodynamic torque, and ``ids`` from :func:`build_windmill`).
 
     In air the generator torque equals the initial aerodynamic torque at 20 m/s and
     20 rad/s, so the rotor keeps its speed until the stream changes.  The growth rate is
@@ -293,7 +294,7 @@ def run_case(case, blades="rigid", dt=0.005, rho_inf=0.6, t_end=None, collective
                       save_every=save_every, progress=progress, raise_on_failure=False,
                       newton_options=jf.NewtonOptions(jacobian_reuse=2))
     out = windmill_outputs(sim, ids)
-    info.update(status=sim.status.name, t_reached=float(sim.time[-1]))
+    info.update(status=sim.status.name, t_reached=float(sim.time[-1]), ids=ids)
     start = fit0 if fit_from is None else fit_from
     g = growth_rate(out["time"], out["hub_path"], t_start=min(start, 0.5 * float(sim.time[-1])))
     return out, g, sim, info

@@ -12,53 +12,34 @@ from .windmill import run_case
 __all__ = ["write_report", "plot_windmill"]
 
 
-def plot_windmill(out, title=""):
-    """Figures (dict name -> matplotlib Figure) of the paper's Figs. 5-11 quantities."""
-    import matplotlib
-
-    matplotlib.use("Agg")
+def plot_windmill(out, sim, ids, title=""):
+    """Figures (dict name -> matplotlib Figure) of the paper's Figs. 5-11 quantities, drawn
+    with :mod:`jfvbeam.plotting`: ``tower_forces`` (first evaluation point of the first tower
+    element, global frame), ``hub_path`` (rotor plane), ``hub_speed``, ``blade_angles``;
+    ``out`` from :func:`~jfvbeam.examples.windmill.windmill_outputs`."""
     import matplotlib.pyplot as plt
 
-    t = out["time"]
+    from .. import plotting
 
-    def two_rows(rows, height, heading):
-        """Two stacked time plots; ``rows``: ((ylabel, [(label, values), ...]), x2)."""
-        fig, ax = plt.subplots(2, 1, figsize=(7, height), sharex=True)
-        for a, (ylabel, curves) in zip(ax, rows):
-            for lab, y in curves:
-                a.plot(t, y, label=lab)
-            a.set_ylabel(ylabel)
-            a.legend(fontsize=8, ncol=3)
-            a.grid(alpha=0.3)
-        ax[1].set_xlabel("time [s]")
-        ax[0].set_title(heading)
-        return fig
-
-    figs = {}
-    figs["tower_forces"] = two_rows(
-        (("force [kN]", [(f"F{c}", out["tower_force"][:, k] / 1e3) for k, c in enumerate("xyz")]),
-         ("moment [kN m]", [(f"M{c}", out["tower_moment"][:, k] / 1e3) for k, c in enumerate("xyz")])),
-        6, f"{title}: tower internal forces at 0.792 m (global frame)")
-    fig, ax = plt.subplots(figsize=(5, 5))
-    ax.plot(out["hub_path"][:, 0] * 1e3, out["hub_path"][:, 1] * 1e3, lw=0.6)
-    ax.set_xlabel("hub y [mm]")
-    ax.set_ylabel("hub z [mm]")
-    ax.set_aspect("equal", "datalim")
-    ax.set_title(f"{title}: hub path in the rotor plane")
-    ax.grid(alpha=0.3)
-    figs["hub_path"] = fig
-    fig, ax = plt.subplots(figsize=(7, 3))
-    ax.plot(t, out["hub_speed"])
-    ax.set_xlabel("time [s]")
-    ax.set_ylabel("hub speed [rad/s]")
-    ax.grid(alpha=0.3)
-    ax.set_title(f"{title}: rotor speed")
-    figs["hub_speed"] = fig
+    figs = {
+        "tower_forces": plotting.section_history(sim, ids["tower_beam"], 0, "global",
+                                                 title=f"{title}\ntower internal forces at 0.792 m (global frame)"),
+        "hub_path": plotting.hub_path(sim, ids["hub"], axes=(1, 2)),
+        "hub_speed": plotting.time_history(sim, ids["hub"], "angular_velocity", components=(0,)),
+    }
+    figs["hub_path"].axes[0].set_title(f"{title}\nhub path in the rotor plane")
+    figs["hub_speed"].axes[0].set(title=f"{title}\nrotor speed (hub angular velocity about the shaft, x)")
+    fig, ax = plt.subplots(2, 1, figsize=(7, 5), sharex=True)
     nb = out["flap"].shape[1]
-    figs["blade_angles"] = two_rows(
-        (("flap [deg]", [(f"blade {k + 1}", np.rad2deg(out["flap"][:, k])) for k in range(nb)]),
-         ("lag [deg]", [(f"blade {k + 1}", np.rad2deg(out["lag"][:, k])) for k in range(nb)])),
-        5, f"{title}: blade angles")
+    for a, key in zip(ax, ("flap", "lag")):
+        for k in range(nb):
+            a.plot(out["time"], np.rad2deg(out[key][:, k]), label=f"blade {k + 1}")
+        a.set_ylabel(f"{key} [deg]")
+        a.legend(fontsize=8, ncol=3)
+        a.grid(alpha=0.3)
+    ax[1].set_xlabel("time [s]")
+    ax[0].set_title(f"{title}\nblade angles")
+    figs["blade_angles"] = fig
     return figs
 
 
@@ -100,7 +81,7 @@ def write_report(case, blades, folder, dt=0.005, rho_inf=0.6, t_end=None, collec
         from ..export import to_netcdf
 
         ds = xr.Dataset({k: ("time", v) for k, v in cols.items() if k != "time_s"}, coords={"time": out["time"]})
-        ds.attrs.update({k: str(v) for k, v in info.items()})
+        ds.attrs.update({k: str(v) for k, v in info.items() if k != "ids"})
         ds.to_netcdf(os.path.join(folder, name + ".nc"), engine="h5netcdf")
         to_netcdf(sim, os.path.join(folder, name + "_full.nc"))  # every node, beam and joint, MBDyn names
         written += [name + ".nc", name + "_full.nc"]
@@ -111,7 +92,7 @@ def write_report(case, blades, folder, dt=0.005, rho_inf=0.6, t_end=None, collec
         written.append(os.path.relpath(pvd, folder))
     import matplotlib.pyplot as plt
 
-    for key, fig in plot_windmill(out, f"{case}, {blades} blades").items():
+    for key, fig in plot_windmill(out, sim, info["ids"], f"{case}, {blades} blades").items():
         fig.tight_layout()
         fig.savefig(os.path.join(folder, f"{name}_{key}.png"), dpi=110)
         plt.close(fig)
