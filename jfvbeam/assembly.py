@@ -21,6 +21,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from . import banded
 from .elements import beam3, loads
 from .model import LoadParams, Model, Params
 from .state import State
@@ -122,12 +123,14 @@ def residual(terms, z):
     return r, auxs
 
 
-def residual_and_jacobian(terms, z):
-    """Residual (n,), dense Jacobian (n, n) and aux outputs of ``terms`` at ``z`` (n,)."""
+def residual_and_jacobian(terms, z, plan=None):
+    """Residual (n,), Jacobian and aux outputs of ``terms`` at ``z`` (n,).  The Jacobian is
+    dense (n, n), or with a :class:`~jfvbeam.banded.BandedPlan` the bands (levels, 3,
+    size, size) of its free-free part."""
     n = z.shape[0]
     r = jnp.zeros(n)
-    J = jnp.zeros((n, n))
-    auxs = []
+    J = jnp.zeros((n, n)) if plan is None else None
+    auxs, blocks = [], []
     for t in terms:
 
         def f(zl, d, kernel=t.kernel):
@@ -136,6 +139,11 @@ def residual_and_jacobian(terms, z):
 
         Je, (out, aux) = jax.vmap(jax.jacfwd(f, has_aux=True))(z[t.idx], t.data)
         r = r.at[t.idx].add(out)
-        J = J.at[t.idx[:, :, None], t.idx[:, None, :]].add(Je)
+        if plan is None:
+            J = J.at[t.idx[:, :, None], t.idx[:, None, :]].add(Je)
+        else:
+            blocks.append((t.idx, Je))
         auxs.append(aux)
+    if plan is not None:
+        J = banded.assemble(plan, blocks)
     return r, J, auxs

@@ -19,6 +19,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from . import banded
 from .newton import solve_equilibrated
 
 __all__ = ["implicit_root"]
@@ -31,7 +32,7 @@ def _zero_tangent(x):
     return np.zeros(x.shape, dtype=jax.dtypes.float0)
 
 
-def implicit_root(residual: Callable, jacobian: Callable, solver: Callable, free: np.ndarray):
+def implicit_root(residual: Callable, jacobian: Callable, solver: Callable, free: np.ndarray, plan=None):
     """Wrap ``solver`` so that its root is differentiable in ``theta`` by the IFT.
 
     ``residual(theta, z) -> r`` (like ``z``), ``jacobian(theta, z) -> J`` (n, n) dense,
@@ -39,7 +40,8 @@ def implicit_root(residual: Callable, jacobian: Callable, solver: Callable, free
     and iteration counts, given zero tangents).  ``free``: indices of the unknowns that are
     solved for (the others stay fixed, with zero derivative).  All traced inputs must be
     passed through ``theta`` (a pytree); the callables must not close over tracers.
-    Returns ``root(theta, z0) -> (z, info)``.
+    With a :class:`~jfvbeam.banded.BandedPlan` ``plan``, ``jacobian`` returns its bands
+    and the solve is the block-tridiagonal one.  Returns ``root(theta, z0) -> (z, info)``.
     """
     free = np.asarray(free)
 
@@ -52,9 +54,13 @@ def implicit_root(residual: Callable, jacobian: Callable, solver: Callable, free
         theta, z0 = primals
         dtheta, _ = tangents
         z, info = root(theta, z0)
-        A = jacobian(theta, z)[jnp.ix_(free, free)]
+        J = jacobian(theta, z)
         _, dr = jax.jvp(lambda th: residual(th, z), (theta,), (dtheta,))
-        dz = jnp.zeros_like(z).at[free].set(solve_equilibrated(A, -dr[free]), unique_indices=True)
+        if plan is None:
+            dzf = solve_equilibrated(J[jnp.ix_(free, free)], -dr[free])
+        else:
+            dzf = banded.unpack(plan, banded.solve(banded.factor(J), banded.pack(plan, -dr[free])))
+        dz = jnp.zeros_like(z).at[free].set(dzf, unique_indices=True)
         return (z, info), (dz, jax.tree_util.tree_map(_zero_tangent, info))
 
     return root

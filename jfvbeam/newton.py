@@ -24,6 +24,7 @@ import jax.numpy as jnp
 import jax.scipy.linalg as jsl
 import numpy as np
 
+from . import banded
 from .errors import Status
 
 
@@ -32,6 +33,7 @@ class NewtonOptions(NamedTuple):
     xtol: float = 1e-10
     max_iter: int = 30
     jacobian_reuse: int = 1
+    linear_solver: str = "auto"  # "dense", "banded" (block tridiagonal, jfvbeam.banded) or "auto"
 
 
 class NewtonResult(NamedTuple):
@@ -66,18 +68,27 @@ def solve_equilibrated(A, b):
     return dc * jnp.linalg.solve(A * dr[:, None] * dc[None, :], dr * b)
 
 
-def newton(rj, q0, free: np.ndarray, wr, wq, opts: NewtonOptions, r_only=None):
-    """Solve ``r(q) = 0`` on the ``free`` unknowns. ``rj(q) -> (r, J)`` (flat or (N, 6) ``q``)."""
+def newton(rj, q0, free: np.ndarray, wr, wq, opts: NewtonOptions, r_only=None, plan=None):
+    """Solve ``r(q) = 0`` on the ``free`` unknowns. ``rj(q) -> (r, J)`` (flat or (N, 6) ``q``);
+    ``J`` dense (n, n), or the bands of a :class:`~jfvbeam.banded.BandedPlan` ``plan``."""
     shape = q0.shape
     wr, wq = wr[free], wq[free]
     n = len(free)
     reuse = int(opts.jacobian_reuse)
 
     def factor(J):
+        if plan is not None:
+            return banded.factor(J)
         A = J[jnp.ix_(free, free)]
         dr, dc = equilibrate(A)
         lu = jsl.lu_factor(A * dr[:, None] * dc[None, :])
         return lu, dr, dc
+
+    def solve(fac, b):
+        if plan is not None:
+            return banded.unpack(plan, banded.solve(fac, banded.pack(plan, b)))
+        lu, dr, dc = fac
+        return dc * jsl.lu_solve(lu, dr * b)
 
     def cond(c):
         return jnp.logical_not(c[2]) & (c[1] < opts.max_iter)
@@ -96,11 +107,10 @@ def newton(rj, q0, free: np.ndarray, wr, wq, opts: NewtonOptions, r_only=None):
         else:
             r, J = rj(q)
             fac = factor(J)
-        lu, dr, dc = fac
         rf = r.reshape(-1)[free]
         rn = jnp.max(jnp.abs(rf * wr), initial=0.0)
         res_ok = rn <= opts.rtol
-        dq = dc * jsl.lu_solve(lu, -dr * rf)
+        dq = solve(fac, -rf)
         dq = jnp.where(res_ok, 0.0, dq)
         un = jnp.max(jnp.abs(dq * wq), initial=0.0)
         finite = jnp.isfinite(rn) & jnp.isfinite(un)
@@ -109,7 +119,8 @@ def newton(rj, q0, free: np.ndarray, wr, wq, opts: NewtonOptions, r_only=None):
         status = jnp.where(finite, Status.SUCCESS, Status.NONFINITE).astype(jnp.int32)
         return q_new, it + 1, conv | ~finite, status, rn, un, fac
 
-    fac0 = (jsl.lu_factor(jnp.eye(n)), jnp.ones(n), jnp.ones(n))
+    fac0 = banded.factor(banded.identity(plan)) if plan is not None else (jsl.lu_factor(jnp.eye(n)), jnp.ones(n),
+                                                                           jnp.ones(n))
     init = (q0, jnp.int32(0), jnp.bool_(False), jnp.int32(Status.SUCCESS), jnp.inf, jnp.inf, fac0)
     q, it, done, status, rn, un, _ = jax.lax.while_loop(cond, body, init)
     status = jnp.where(done, status, Status.MAX_ITERATIONS).astype(jnp.int32)

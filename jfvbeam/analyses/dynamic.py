@@ -25,7 +25,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from .. import assembly, integrators, timefunctions
+from .. import assembly, banded, integrators, timefunctions
 from ..elements import beam3, inertia, joints, loads
 from ..errors import SolverError, Status
 from ..implicit import implicit_root, least_squares
@@ -388,9 +388,11 @@ def _build_run(model: Model, kind: str, opts: NewtonOptions, save_every: int, n_
         dead = assembly.dead_load_vector(model, lp, nz)
         return terms, dead
 
+    plan = banded.choose(model, opts.linear_solver)
+
     def rj_of(terms, dead):
         def rj(z):
-            r, J, _ = assembly.residual_and_jacobian(terms, z)
+            r, J, _ = assembly.residual_and_jacobian(terms, z, plan)
             return r + dead, J
 
         def r_only(z):
@@ -426,10 +428,10 @@ def _build_run(model: Model, kind: str, opts: NewtonOptions, save_every: int, n_
         bundle, _, _, _, t = theta
         rj, r_only = rj_of(*equations(*theta))
         wr, wq = dof_weights(N, jnp.maximum(force_scale_dyn(bundle, t), 1e-12), L, nm)
-        res = newton(rj, z0, free, wr, wq, opts, r_only)
+        res = newton(rj, z0, free, wr, wq, opts, r_only, plan)
         return res.q, (res.status, res.iterations, res.residual_norm)
 
-    solve_step = implicit_root(_residual, _jacobian, _solve, free)
+    solve_step = implicit_root(_residual, _jacobian, _solve, free, plan)
 
     def step(params, carry: _Carry, h, rho, t_stop):
         """Advance by at most ``h`` (cut on failure) until ``t_stop``."""

@@ -18,7 +18,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from .. import assembly
+from .. import assembly, banded
 from ..errors import SolverError, Status
 from ..model import LoadParams, Model, Params
 from ..newton import NewtonOptions, dof_weights, newton, solve_equilibrated
@@ -53,12 +53,12 @@ def _terms(model, params, state, lp, prestress=None, with_beams=True, with_loads
     return terms
 
 
-def _rj(model, params, state, lp):
+def _rj(model, params, state, lp, plan=None):
     terms = _terms(model, params, state, lp)
     dead = assembly.dead_load_vector(model, lp, model.n_unknowns)
 
     def rj(z):
-        r, J, _ = assembly.residual_and_jacobian(terms, z)
+        r, J, _ = assembly.residual_and_jacobian(terms, z, plan)
         return r + dead, J
 
     return rj
@@ -126,6 +126,7 @@ def _interp(a: LoadParams, b: LoadParams, lam):
 
 def _static_path(model: Model, opts: NewtonOptions, max_steps: int):
     free = model.free_dofs
+    plan = banded.choose(model, opts.linear_solver)
     N, nz, nm = model.n_nodes, model.n_unknowns, model.n_multipliers
 
     def run(params: Params, state: State, dlam0, min_dlam):
@@ -153,7 +154,7 @@ def _static_path(model: Model, opts: NewtonOptions, max_steps: int):
             dead = assembly.dead_load_vector(model, lp, model.n_unknowns)
             norm = lambda z: jnp.max(jnp.abs((assembly.residual(terms, z)[0] + dead)[free] * wr[free]))
             z0 = jnp.where(norm(z_sec) < norm(z_zero), z_sec, z_zero)
-            res = newton(_rj(model, params, st, lp), z0, free, wr, wq, opts)
+            res = newton(_rj(model, params, st, lp, plan), z0, free, wr, wq, opts, plan=plan)
             ok = res.status == Status.SUCCESS
             z_prev = jnp.where(ok, res.q, z_prev.at[: 6 * N].set(0.0))
             dlam_prev = jnp.where(ok, lam_try - lam, 0.0)
@@ -336,15 +337,18 @@ def _equilibrium_root(model: Model, opts: NewtonOptions):
         r, _ = assembly.residual(_terms(model, params, st0, params.loads), z)
         return r + assembly.dead_load_vector(model, params.loads, nz)
 
+    plan = banded.choose(model, opts.linear_solver)
+
     def jacobian(params, z):
-        return _rj(model, params, reference(params), params.loads)(z)[1]
+        return _rj(model, params, reference(params), params.loads, plan)(z)[1]
 
     def solver(params, z0):
         wr, wq = dof_weights(N, static_force_scale(model, params), model.length_scale, nm)
-        res = newton(_rj(model, params, reference(params), params.loads), z0, model.free_dofs, wr, wq, opts)
+        res = newton(_rj(model, params, reference(params), params.loads, plan), z0, model.free_dofs, wr, wq, opts,
+                     plan=plan)
         return res.q, res.status
 
-    return implicit_root(residual, jacobian, solver, model.free_dofs), reference
+    return implicit_root(residual, jacobian, solver, model.free_dofs, plan), reference
 
 
 def equilibrium(model: Model, params: Params, *, steps: int = 1, min_step: float = 1e-6, max_steps: int = 10_000,
