@@ -1,0 +1,158 @@
+"""Cost of one Newton iteration against model size: dense against block-tridiagonal solves.
+
+One iteration = residual + element Jacobians (jacfwd, vmapped) + assembly + factorisation +
+solve, jitted, at a deformed state of the static problem.  Two topologies:
+
+* chain: a clamped cantilever of N elements;
+* tree: a clamped tower of N/4 elements carrying three branches of N/4 elements each, welded
+  to its top by total joints (the shape of a rotor on a tower).
+
+Prints a table (compile time apart, best-of run times), the fitted log-log slope of the
+banded iteration time over N >= 100, and the element residual + Jacobian time per element;
+writes ``results/bench_scaling.json`` and ``results/bench_scaling.png``.
+
+    python benchmarks/bench_scaling.py            # N = 10 ... 10^4 (a few minutes)
+    python benchmarks/bench_scaling.py --quick    # N <= 1000
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import time
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+import jfvbeam as jf
+from jfvbeam import assembly, banded
+from jfvbeam.analyses import static
+from jfvbeam.newton import solve_equilibrated
+from jfvbeam.state import initial_state
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+SEC = jf.Section.from_constants(2e7, 1e6, 1e6, 2e3, 3e3, 4e3)
+DENSE_MAX = 3000  # free unknowns: the dense LU beyond this takes seconds per iteration
+
+
+def chain(n):
+    b = jf.ModelBuilder()
+    ids = b.add_beam_line("c", (0, 0, 0), (10.0, 0, 0), n, SEC)
+    b.add_clamp(ids[0])
+    b.add_force(ids[-1], (0.0, 30.0, 80.0))
+    return b.build()
+
+
+def tree(n):
+    m = max(1, n // 4)
+    b = jf.ModelBuilder()
+    t = b.add_beam_line("tower", (0, 0, 0), (0, 0, 10.0), m, SEC)
+    b.add_clamp(t[0])
+    for k in range(3):
+        a = 2 * np.pi * k / 3
+        br = b.add_beam_line(f"branch{k}", (0, 0, 10.0), (0, 10.0 * np.cos(a), 10.0 + 10.0 * np.sin(a)), m, SEC)
+        b.add_joint(f"weld{k}", t[-1], br[0])
+        b.add_force(br[-1], (20.0, 0.0, -10.0))
+    return b.build()
+
+
+def best_of(fn, repeats):
+    times = []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        jax.block_until_ready(fn())
+        times.append(time.perf_counter() - t0)
+    return min(times)
+
+
+def measure(model, params, solver, repeats):
+    plan = banded.choose(model, solver)
+    st = initial_state(params)
+    terms = static._terms(model, params, st, params.loads)
+    free = model.free_dofs
+    z = jnp.asarray(np.random.default_rng(0).normal(scale=1e-3, size=model.n_unknowns))
+
+    def iteration(z):
+        r, J, _ = assembly.residual_and_jacobian(terms, z, plan)
+        if plan is None:
+            return solve_equilibrated(J[jnp.ix_(free, free)], -r[free])
+        return banded.unpack(plan, banded.solve(banded.factor(J), banded.pack(plan, -r[free])))
+
+    def elements(z):  # element residuals and Jacobians only (no scatter, no solve)
+        t = terms[0]
+        f = lambda zl, d: t.kernel(zl, d)[0]  # noqa: E731
+        return jax.vmap(jax.jacfwd(f))(z[t.idx], t.data)
+
+    out = {}
+    for name, fn in (("iteration", iteration), ("elements", elements)):
+        jf_ = jax.jit(fn)
+        t0 = time.perf_counter()
+        jax.block_until_ready(jf_(z))
+        out[name + "_compile_s"] = time.perf_counter() - t0
+        out[name + "_s"] = best_of(lambda: jf_(z), repeats)
+    if plan is not None:
+        out["levels"], out["block"] = plan.n_levels, plan.size
+    return out
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--quick", action="store_true")
+    ap.add_argument("--repeats", type=int, default=5)
+    args = ap.parse_args()
+    sizes = [10, 30, 100, 300, 1000] + ([] if args.quick else [3000, 10000])
+    rows = []
+    print(f"{'topology':>8} {'N':>6} {'unknowns':>8} {'solver':>7} {'levels x block':>14} {'compile s':>9} "
+          f"{'iteration ms':>12} {'elements us/el':>14}")
+    for topo, build in (("chain", chain), ("tree", tree)):
+        for n in sizes:
+            model, params = build(n)
+            nf = len(model.free_dofs)
+            for solver in ("dense", "banded"):
+                if solver == "dense" and nf > DENSE_MAX:
+                    continue
+                m = measure(model, params, solver, args.repeats)
+                row = dict(topology=topo, N=model.n_beams, unknowns=nf, solver=solver, **m)
+                rows.append(row)
+                lb = f"{m['levels']} x {m['block']}" if "levels" in m else "-"
+                print(f"{topo:>8} {model.n_beams:>6} {nf:>8} {solver:>7} {lb:>14} {m['iteration_compile_s']:9.2f} "
+                      f"{1e3 * m['iteration_s']:12.3f} {1e6 * m['elements_s'] / model.n_beams:14.2f}", flush=True)
+    slopes = {}
+    for topo in ("chain", "tree"):
+        r = [x for x in rows if x["topology"] == topo and x["solver"] == "banded" and x["N"] >= 100]
+        if len(r) >= 2:
+            slopes[topo] = float(np.polyfit(np.log([x["N"] for x in r]), np.log([x["iteration_s"] for x in r]), 1)[0])
+    print("log-log slope of the banded iteration time over N >= 100:",
+          ", ".join(f"{k} {v:.2f}" for k, v in slopes.items()))
+    os.makedirs(os.path.join(HERE, "results"), exist_ok=True)
+    with open(os.path.join(HERE, "results", "bench_scaling.json"), "w") as fh:
+        json.dump(dict(rows=rows, slopes=slopes, device=str(jax.devices()[0]), quick=args.quick), fh, indent=1)
+    try:
+        import matplotlib
+
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+    except ImportError:
+        return
+    fig, ax = plt.subplots(1, 2, figsize=(11, 4))
+    for topo, mk in (("chain", "o"), ("tree", "s")):
+        for solver, ls in (("dense", "--"), ("banded", "-")):
+            r = [x for x in rows if x["topology"] == topo and x["solver"] == solver]
+            if r:
+                ax[0].loglog([x["N"] for x in r], [1e3 * x["iteration_s"] for x in r], ls, marker=mk,
+                             label=f"{topo}, {solver}")
+        r = [x for x in rows if x["topology"] == topo and x["solver"] == "banded"]
+        ax[1].semilogx([x["N"] for x in r], [1e6 * x["elements_s"] / x["N"] for x in r], marker=mk, label=topo)
+    ax[0].set(xlabel="elements N", ylabel="one Newton iteration [ms]", title="assembly + Jacobian + solve")
+    ax[1].set(xlabel="elements N", ylabel="[us per element]", title="element residual + jacfwd Jacobian")
+    for a in ax:
+        a.grid(alpha=0.3, which="both")
+        a.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(os.path.join(HERE, "results", "bench_scaling.png"), dpi=110)
+
+
+if __name__ == "__main__":
+    main()
