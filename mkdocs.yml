@@ -112,6 +112,7 @@ nav:
       - jfvbeam.plotting: api/plotting.md
       - jfvbeam.sweeps: api/sweeps.md
       - jfvbeam.implicit: api/implicit.md
+      - jfvbeam.banded: api/banded.md
       - jfvbeam.rotations: api/rotations.md
       - jfvbeam.timefunctions: api/timefunctions.md
       - examples.windmill: api/examples.windmill.md

@@ -22,6 +22,9 @@ import json
 import os
 import time
 
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+os.environ.setdefault("JFVBEAM_NO_CACHE", "1")  # compile times are real compilations
+
 import jax
 import jax.numpy as jnp
 import numpy as np

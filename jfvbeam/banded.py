@@ -131,7 +131,9 @@ def plan(model, free=None) -> BandedPlan:
 def choose(model, linear_solver="auto"):
     """The model's :class:`BandedPlan` (cached on it) or None for the dense path:
     ``linear_solver`` "dense", "banded", or "auto" (banded from
-    :data:`AUTO_MIN_UNKNOWNS` free unknowns when its block LU costs less than a dense one)."""
+    :data:`AUTO_MIN_UNKNOWNS` free unknowns when its block LU's flop count is under half a
+    dense one's: chains from about 120 unknowns, trees of three branches from about 300, in
+    ``benchmarks/bench_scaling.py``)."""
     if linear_solver not in ("auto", "dense", "banded"):
         raise ValueError(f"linear_solver must be 'auto', 'dense' or 'banded', got {linear_solver!r}")
     if linear_solver == "dense":
@@ -140,7 +142,7 @@ def choose(model, linear_solver="auto"):
     if linear_solver == "auto" and n < AUTO_MIN_UNKNOWNS:
         return None
     p = model.cached("banded-plan", lambda mv: plan(mv))
-    if linear_solver == "auto" and 3 * p.n_levels * p.size ** 3 > n ** 3 / 3:
+    if linear_solver == "auto" and 6 * p.n_levels * p.size ** 3 > n ** 3 / 3:  # a factor 2 margin
         return None
     return p
 

@@ -16,6 +16,18 @@ if os.environ.get("CI"):
 
 import jfvbeam  # noqa: E402,F401  (enables float64 and the compilation cache)
 
+# notebooks that take minutes (measured cold on the 2-core machine: 03 280 s, 05 170 s,
+# 06 145 s): executed with the slow set (`pytest -m slow`, CI's second step)
+SLOW_NOTEBOOKS = {"03_windmill_ground_resonance.ipynb", "05_gradients_and_blade_design.ipynb",
+                  "06_windmill_stabilisation.ipynb"}
+
+
+@pytest.hookimpl(tryfirst=True)
+def pytest_collection_modifyitems(config, items):
+    for item in items:
+        if item.path.name in SLOW_NOTEBOOKS:
+            item.add_marker(pytest.mark.slow)
+
 
 @pytest.fixture(autouse=True)
 def _cycle_collection_between_tests():
