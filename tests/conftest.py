@@ -18,14 +18,25 @@ import jfvbeam  # noqa: E402,F401  (enables float64 and the compilation cache)
 
 # notebooks that take minutes (measured cold on the 2-core machine: 03 280 s, 05 170 s,
 # 06 145 s): executed with the slow set (`pytest -m slow`, CI's second step)
-SLOW_NOTEBOOKS = {"03_windmill_ground_resonance.ipynb", "05_gradients_and_blade_design.ipynb",
-                  "06_windmill_stabilisation.ipynb"}
+SLOW_NOTEBOOKS = {"03_windmill_ground_resonance.ipynb", "04_helicopter_blade.ipynb",
+                  "05_gradients_and_blade_design.ipynb", "06_windmill_stabilisation.ipynb"}
+# the slowest default cases of the fresh-clone CI run of 2026-12-17 (2 workers, 45 min in
+# all), each covered in the default run by a cheaper sibling: moved to the slow set
+SLOW_TESTS = {
+    "tests/test_gradients.py::test_dynamic_gradient_against_finite_differences[1-body]",  # 183 s
+    "tests/test_gradients.py::test_static_aeroelastic_gradient_against_finite_differences",  # 149 s
+    "tests/test_blade_design.py::test_reproducible",  # 146 s
+    "tests/test_skip_unused.py::test_cantilever_step_cost_unaffected_by_other_kinds",  # 130 s
+    "tests/test_gradients.py::test_static_gradient_with_joints[stiffness]",  # 121 s
+    "tests/test_restart.py::test_restart_is_bit_for_bit[galpha]",  # 110 s (ms stays)
+    "tests/test_modal_rotating.py::test_articulated_elastic_blade_against_collocation[0.5-lumped]",  # 81 s
+}
 
 
 @pytest.hookimpl(tryfirst=True)
 def pytest_collection_modifyitems(config, items):
     for item in items:
-        if item.path.name in SLOW_NOTEBOOKS:
+        if item.path.name in SLOW_NOTEBOOKS or item.nodeid in SLOW_TESTS:
             item.add_marker(pytest.mark.slow)
 
 
