@@ -21,7 +21,8 @@ import jfvbeam  # noqa: E402,F401  (enables float64 and the compilation cache)
 SLOW_NOTEBOOKS = {"03_windmill_ground_resonance.ipynb", "04_helicopter_blade.ipynb",
                   "05_gradients_and_blade_design.ipynb", "06_windmill_stabilisation.ipynb"}
 # the slowest default cases of the fresh-clone CI run of 2026-12-17 (2 workers, 45 min in
-# all), each covered in the default run by a cheaper sibling: moved to the slow set
+# all), moved to the slow set; most keep a cheaper sibling in the default run, the blade
+# design and the cantilever code-digest check run only in the slow set
 SLOW_TESTS = {
     "tests/test_gradients.py::test_dynamic_gradient_against_finite_differences[1-body]",  # 183 s
     "tests/test_gradients.py::test_static_aeroelastic_gradient_against_finite_differences",  # 149 s
