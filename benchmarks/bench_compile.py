@@ -220,7 +220,10 @@ def worker_cantilever(after_windmill, repeats):
         runs.append(time.perf_counter() - t0)
     n = int(round(C_T / C_DT))
     key = next(k for k in model._cache if isinstance(k, tuple) and k[0] == "dynamic")
-    text = model._cache[key][0].lower(params, jf.initial_state(params), np.float64(C_DT), np.float64(0.6)).as_text()
+    init, loop = model._cache[key]  # the consistent start and the stepping loop
+    st0, h = jf.initial_state(params), np.float64(C_DT)
+    text = (init.lower(params, st0, h).as_text()
+            + loop.lower(params, init(params, st0, h), h, np.float64(0.6), np.int32(0)).as_text())
     out.update(per_step_us=1e6 * float(np.median(runs)) / n, per_step_us_min=1e6 * min(runs) / n,
                status=sim.status.name, lowered_sha256=hashlib.sha256(text.encode()).hexdigest())
     return out

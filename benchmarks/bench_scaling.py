@@ -81,7 +81,7 @@ def measure(model, params, solver, repeats):
         r, J, _ = assembly.residual_and_jacobian(terms, z, plan)
         if plan is None:
             return solve_equilibrated(J[jnp.ix_(free, free)], -r[free])
-        return banded.unpack(plan, banded.solve(banded.factor(J), banded.pack(plan, -r[free])))
+        return banded.solve_free(plan, banded.factor(J), -r[free])
 
     def elements(z):  # element residuals and Jacobians only (no scatter, no solve)
         t = terms[0]

@@ -76,12 +76,13 @@ def _levels(n, rows, cols):
     level = np.zeros(n, np.int64)
     deg = np.diff(g.indptr)
     base = 0
+    lev = np.zeros(n, np.int64)  # scratch, reset over each BFS's own vertices only
     for c in range(ncomp):
         members = np.flatnonzero(comp == c)
         start = members[np.argmin(deg[members])]
         for _ in range(3):  # pseudo-peripheral start: restart from the far end (George-Liu)
             order, pred = breadth_first_order(g, start, directed=False, return_predecessors=True)
-            lev = np.zeros(n, np.int64)
+            lev[order] = 0
             for v in order[1:]:
                 lev[v] = lev[pred[v]] + 1
             far = order[lev[order] == lev[order].max()]
@@ -183,7 +184,10 @@ def assemble(p: BandedPlan, blocks):
 
 
 def _equilibrate(bands):
-    """Row and column scalings (levels, size) balancing the block-tridiagonal matrix."""
+    """Row and column scalings (levels, size) balancing the block-tridiagonal matrix.
+
+    The rule of :func:`jfvbeam.newton.equilibrate` (rows by their largest entry, then
+    columns), computed on the band layout."""
     a = jnp.abs(bands)
     m = jnp.max(a, axis=(1, 3))
     dr = jnp.where(m > 0, 1.0 / jnp.where(m > 0, m, 1.0), 1.0)
@@ -241,6 +245,12 @@ def solve(f: BandedLU, b):
 
     _, x = jax.lax.scan(bwd, jnp.zeros_like(b[0]), (f.G, y), reverse=True)
     return f.dc * x
+
+
+def solve_free(p: BandedPlan, f: BandedLU, b):
+    """``x`` (n_free,) with ``A x = b`` for a free-unknown vector ``b`` (n_free,) and the
+    factors ``f`` of ``A``; the banded twin of :func:`jfvbeam.newton.solve_equilibrated`."""
+    return unpack(p, solve(f, pack(p, b)))
 
 
 def pack(p: BandedPlan, v):

@@ -59,7 +59,7 @@ def implicit_root(residual: Callable, jacobian: Callable, solver: Callable, free
         if plan is None:
             dzf = solve_equilibrated(J[jnp.ix_(free, free)], -dr[free])
         else:
-            dzf = banded.unpack(plan, banded.solve(banded.factor(J), banded.pack(plan, -dr[free])))
+            dzf = banded.solve_free(plan, banded.factor(J), -dr[free])
         dz = jnp.zeros_like(z).at[free].set(dzf, unique_indices=True)
         return (z, info), (dz, jax.tree_util.tree_map(_zero_tangent, info))
 

@@ -55,7 +55,8 @@ def dof_weights(n_nodes, force_scale, length_scale, n_multipliers=0):
 
 
 def equilibrate(A):
-    """Row and column scalings ``dr``, ``dc`` such that ``dr[:, None] * A * dc`` is balanced."""
+    """Row and column scalings ``dr``, ``dc`` such that ``dr[:, None] * A * dc`` is balanced
+    (rows by their largest entry, then columns; ``banded._equilibrate`` is the band twin)."""
     m = jnp.max(jnp.abs(A), axis=1)
     dr = jnp.where(m > 0, 1.0 / jnp.where(m > 0, m, 1.0), 1.0)
     m = jnp.max(jnp.abs(A * dr[:, None]), axis=0)
@@ -86,7 +87,7 @@ def newton(rj, q0, free: np.ndarray, wr, wq, opts: NewtonOptions, r_only=None, p
 
     def solve(fac, b):
         if plan is not None:
-            return banded.unpack(plan, banded.solve(fac, banded.pack(plan, b)))
+            return banded.solve_free(plan, fac, b)
         lu, dr, dc = fac
         return dc * jsl.lu_solve(lu, dr * b)
 

@@ -19,6 +19,7 @@ stored reference rotation (updated Lagrangian), never for total rotations.
 from __future__ import annotations
 
 import jax.numpy as jnp
+import numpy as np
 
 __all__ = [
     "skew",
@@ -38,25 +39,23 @@ __all__ = [
 ]
 
 
+# Levi-Civita symbol: skew and axial as one contraction each (a handful of XLA operations
+# instead of a dozen slices and stacks per call; compile time scales with their number)
+_EPS = np.zeros((3, 3, 3))
+_EPS[0, 1, 2] = _EPS[1, 2, 0] = _EPS[2, 0, 1] = 1.0
+_EPS[0, 2, 1] = _EPS[2, 1, 0] = _EPS[1, 0, 2] = -1.0
+
+
 def skew(v):
     """Cross-product matrix ``[v]x`` such that ``skew(a) @ b == cross(a, b)``."""
     v = jnp.asarray(v)
-    z = jnp.zeros_like(v[..., 0])
-    return jnp.stack(
-        [
-            jnp.stack([z, -v[..., 2], v[..., 1]], -1),
-            jnp.stack([v[..., 2], z, -v[..., 0]], -1),
-            jnp.stack([-v[..., 1], v[..., 0], z], -1),
-        ],
-        -2,
-    )
+    return jnp.einsum("ijk,...j->...ik", _EPS.astype(v.dtype), v)
 
 
 def axial(m):
     """Axial vector of the skew-symmetric part of ``m`` (inverse of :func:`skew`)."""
-    return 0.5 * jnp.stack(
-        [m[..., 2, 1] - m[..., 1, 2], m[..., 0, 2] - m[..., 2, 0], m[..., 1, 0] - m[..., 0, 1]], -1
-    )
+    m = jnp.asarray(m)
+    return jnp.einsum("ijk,...jk->...i", -0.5 * _EPS.astype(m.dtype), m)
 
 
 def _c(g):

@@ -31,6 +31,17 @@ SLOW_TESTS = {
     "tests/test_gradients.py::test_static_gradient_with_joints[stiffness]",  # 121 s
     "tests/test_restart.py::test_restart_is_bit_for_bit[galpha]",  # 110 s (ms stays)
     "tests/test_modal_rotating.py::test_articulated_elastic_blade_against_collocation[0.5-lumped]",  # 81 s
+    # from the run of 2026-12-17 12:04 (2 workers, busy machine, 42 min): each keeps a sibling
+    # in the default run (the parametrised neighbour, or the named test)
+    "tests/test_gradients.py::test_static_gradient_with_joints[geometry]",  # 223 s ([loads] stays)
+    "tests/test_gradients.py::test_sweep_shards_over_devices",  # 127 s (test_vmap_* stay)
+    "tests/test_gradients.py::test_frequency_gradient_against_finite_differences[stiffness]",  # 116 s (homogeneity)
+    "tests/test_random_response.py::test_psd_peaks_match_modal_frequencies_within_df",  # 121 s (h1 FRF)
+    "tests/test_modal_rotating.py::test_articulated_elastic_blade_against_collocation[0.0-consistent]",  # 115 s
+    "tests/test_ground_resonance.py::test_windmill_boundary_gradients_against_finite_differences",  # 108 s
+    "tests/test_dynamics_pendulum.py::test_large_amplitude_period_second_order[rev-galpha-0.6]",  # 70 s (ms)
+    "tests/test_dynamics_pendulum.py::test_large_amplitude_period_second_order[rev-trapezoidal-1.0]",  # 58 s
+    "tests/test_joints.py::test_prismatic_free_fall_is_exact[galpha]",  # 64 s ([ms] stays)
 }
 
 

@@ -78,7 +78,7 @@ def test_bands_hold_the_dense_jacobian_and_solve_stably(scene):
     A = np.asarray(J)[np.ix_(f, f)]
     np.testing.assert_allclose(banded.to_dense(p, B), A, rtol=1e-15, atol=1e-15 * np.abs(A).max())
     b = np.random.default_rng(2).normal(size=len(f))
-    x = np.asarray(banded.unpack(p, banded.solve(banded.factor(B), banded.pack(p, jnp.asarray(b)))))
+    x = np.asarray(banded.solve_free(p, banded.factor(B), jnp.asarray(b)))
     # equilibrated backward error: rows scaled by their largest entry, as both paths do
     s = 1.0 / np.abs(A).max(axis=1)
     backward = np.max(np.abs(s * (A @ x - b))) / np.max(np.abs(s[:, None] * A) @ np.abs(x))

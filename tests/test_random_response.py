@@ -133,7 +133,7 @@ def test_same_seed_same_result_one_compilation(runs, cantilever):
     assert not np.allclose(a.force, b.force)
     model = cantilever[0]
     dyn = [fn for k, fn in model._cache.items() if isinstance(k, tuple) and k[0] == "dynamic"]
-    assert len(dyn) == 1 and dyn[0][0]._cache_size() == 1  # (simulate, resume-from-restart) pair
+    assert len(dyn) == 1 and dyn[0][1]._cache_size() == 1  # (consistent start, stepping loop) pair
 
 
 def test_excitation_is_the_requested_noise(runs):

@@ -163,8 +163,10 @@ def time_cantilever(repeats=REPEATS):
         runs.append(time.perf_counter() - t0)
     assert sim.status == jf.Status.SUCCESS
     key = next(k for k in model._cache if isinstance(k, tuple) and k[0] == "dynamic")
-    st0 = jf.initial_state(params)
-    text = model._cache[key][0].lower(params, st0, np.float64(DT), np.float64(0.6)).as_text()
+    init, loop = model._cache[key]  # the consistent start and the stepping loop
+    st0, h = jf.initial_state(params), np.float64(DT)
+    text = (init.lower(params, st0, h).as_text()
+            + loop.lower(params, init(params, st0, h), h, np.float64(0.6), np.int32(0)).as_text())
     return float(np.median(runs)) / n_steps, hashlib.sha256(text.encode()).hexdigest(), min(runs) / n_steps
 
 

@@ -852,17 +852,23 @@ def simulate(model: Model, params: Params, t_end: float, dt: float, *, integrato
     n_steps, n_out = _check_run(integrator, dt, rho_inf, t_end - t0, save_every)
     key = ("dynamic", integrator, newton_options, int(save_every), n_out, n_steps, int(max_cuts), bool(progress))
 
+    # two programs: the consistent start (initial accelerations and multipliers), compiled
+    # once per model and integrator whatever the run's length, and the stepping loop
+    init = model.cached(("dynamic-initial", integrator),
+                        lambda mv: jax.jit(lambda p, s, h: _initial_carry(mv, integrator, p, s, h)))
+
     def build(mv):
         go = _runner(mv, integrator, newton_options, int(save_every), n_out, n_steps, int(max_cuts), bool(progress),
                      False)
-        return jax.jit(go), jax.jit(go.resume)
+        return init, jax.jit(go.resume)
 
     fns = model.cached(key, build)
     if restart is None:
         st0 = initial_state(params) if state is None else state._replace(loads=initial_state(params).loads)
-        carry, outs = fns[0](params, st0, jnp.float64(dt), jnp.float64(rho_inf))
+        carry0, k0 = fns[0](params, st0, jnp.float64(dt)), 0
     else:
-        carry, outs = fns[1](params, restart.carry, jnp.float64(dt), jnp.float64(rho_inf), jnp.int32(restart.step))
+        carry0, k0 = restart.carry, restart.step
+    carry, outs = fns[1](params, carry0, jnp.float64(dt), jnp.float64(rho_inf), jnp.int32(k0))
     status = Status(int(carry.status))
     if status != Status.SUCCESS and raise_on_failure:
         raise SolverError(

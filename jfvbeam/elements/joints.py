@@ -30,7 +30,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from .. import timefunctions
-from ..rotations import rotation_delta_from_g
+from ..rotations import axial, rotation_delta_from_g
 from .beam3 import element_scope
 
 _scope = element_scope("jfvbeam.joint")
@@ -94,24 +94,25 @@ def constraint(kind: JointKind, xa, Ra, xb, Rb, d: JointData, t):
         Pb, Fb = xb + Rb @ d.f_b, Rb @ d.Q_b
     if kind.drive:
         Fb = Fb @ _axis_rotation(kind.axis, drive_angle(kind, d.drive, t))
-    eqs = []
-    rel = Fb.T @ (Pa - Pb)
-    for c in range(3):
-        if kind.pos_lock[c]:
-            eqs.append(rel[c])
+    # whole-array operations rather than scalar picks: the residual is differentiated twice
+    # (virtual work, then the Jacobian), which multiplies every operation of the program
+    parts = []
+    lock = [c for c in range(3) if kind.pos_lock[c]]
+    if lock:
+        rel = Fb.T @ (Pa - Pb)
+        parts.append(rel if len(lock) == 3 else rel[np.array(lock)])
     if kind.rot == "all":
-        F = Fb.T @ Fa
-        eqs += [0.5 * (F[2, 1] - F[1, 2]), 0.5 * (F[0, 2] - F[2, 0]), 0.5 * (F[1, 0] - F[0, 1])]
+        parts.append(axial(Fb.T @ Fa))
     elif kind.rot == "axis":
         k = kind.axis
         i, j = (k + 1) % 3, (k + 2) % 3
-        eqs += [Fa[:, k] @ Fb[:, i], Fa[:, k] @ Fb[:, j]]
+        parts.append(Fa[:, k] @ Fb[:, np.array([i, j])])
         if kind.drive:
-            eqs.append(Fb[:, j] @ Fa[:, i])
+            parts.append((Fb[:, j] @ Fa[:, i])[None])
     elif kind.rot == "universal":
         k = kind.axis
-        eqs.append(Fa[:, (k + 1) % 3] @ Fb[:, (k + 2) % 3])
-    return jnp.stack(eqs)
+        parts.append((Fa[:, (k + 1) % 3] @ Fb[:, (k + 2) % 3])[None])
+    return jnp.concatenate(parts)
 
 
 def _split(kind, q):
