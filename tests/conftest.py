@@ -42,6 +42,14 @@ SLOW_TESTS = {
     "tests/test_dynamics_pendulum.py::test_large_amplitude_period_second_order[rev-galpha-0.6]",  # 70 s (ms)
     "tests/test_dynamics_pendulum.py::test_large_amplitude_period_second_order[rev-trapezoidal-1.0]",  # 58 s
     "tests/test_joints.py::test_prismatic_free_fall_is_exact[galpha]",  # 64 s ([ms] stays)
+    # from the fresh-clone CI run of cee7636 (2 workers, 464 tests in 31.7 min)
+    "tests/test_gradients.py::test_static_gradient_with_joints[loads]",  # 111 s (no joints: [stiffness])
+    "tests/test_modal_rotating.py::test_articulated_elastic_blade_against_collocation[0.5-consistent]",  # 77 s
+    "tests/test_modal.py::test_consistent_inertia_converges_faster",  # 65 s (eigenpairs stays)
+    "tests/test_windmill.py::test_command_line_writes_files_and_growth_line",  # 55 s (.ci/run runs the CLI)
+    "tests/test_banded.py::test_static_solution_equals_the_dense_one[tree]",  # 49 s ([chain], [loop])
+    "tests/test_dynamics_energy.py::test_rho_one_integrators_agree",  # 42 s
+    "tests/test_dynamics_viscoelastic.py::test_decay_rate_and_history[0.05-galpha-0.6]",  # 37 s
 }
 
 

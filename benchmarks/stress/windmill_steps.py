@@ -2,8 +2,10 @@
 
 Run from the repository root::
 
-    python benchmarks/stress/windmill_steps.py           # about 8 min on the 2-core machine
-    python benchmarks/stress/windmill_steps.py --quick   # rigid blades, ms only: about 2 min
+    python benchmarks/stress/windmill_steps.py --cases rigid-vacuo           # 62 runs, ~6 min
+    python benchmarks/stress/windmill_steps.py --cases elastic-vacuo,rigid-air \
+        --dts 0.005,0.02,0.05 --rhos 0,0.5,1 --tag _elastic_air                # 40 runs
+    python benchmarks/stress/windmill_steps.py --quick   # rigid blades, ms only: ~2.5 min
 
 The paper's windmill (``jfvbeam.examples.windmill``) at 20 rad/s, stable in vacuo (every
 mode neutral without structural damping), with rigid and elastic blades, and in air at
@@ -17,8 +19,11 @@ What is checked per run (and summarised at the end):
   message naming time and step (here ``raise_on_failure=False`` keeps the partial result);
 * everything the run returns up to the reached time is finite (never NaN);
 * bounded: the hub's largest in-plane excursion stays below ``BOUND`` times that of the
-  reference run of the same model and integrator (dt = 0.005 s, rho_inf = 0.6), and the
-  rotor speed within 5 % of 20 rad/s.
+  reference run of the same model and integrator (dt = 0.005 s, rho_inf = 0.6);
+* accurate enough to keep the rotor turning: its speed stays within 5 % of 20 rad/s (large
+  steps with rho_inf < 1 dissipate the spin itself: node positions move in Cartesian
+  coordinates, so a circular motion at Omega is an oscillation the integrator damps at
+  Omega h).
 
 Writes ``benchmarks/results/stress_windmill_steps.json`` (``_quick``).
 """
@@ -84,12 +89,20 @@ def one(model, params, ids, integrator, dt, rho):
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--quick", action="store_true")
+    ap.add_argument("--cases", default="rigid-vacuo,elastic-vacuo,rigid-air", help="blades-vacuo|air, comma-separated")
+    ap.add_argument("--integrators", default="ms,galpha")
+    ap.add_argument("--dts", default=",".join(map(str, DTS)))
+    ap.add_argument("--rhos", default=",".join(map(str, RHOS)))
+    ap.add_argument("--tag", default="", help="suffix of the JSON file name")
     ap.add_argument("--out", default=os.path.join(HERE, "..", "results"))
     a = ap.parse_args(argv)
-    cases = [("rigid", False)] if a.quick else [("rigid", False), ("elastic", False), ("rigid", True)]
-    integrators = ("ms",) if a.quick else ("ms", "galpha")
+    cases = [(c.split("-")[0], c.split("-")[1] == "air") for c in a.cases.split(",")]
+    integrators = tuple(a.integrators.split(","))
+    dts, rhos = [float(x) for x in a.dts.split(",")], [float(x) for x in a.rhos.split(",")]
+    if a.quick:
+        cases, integrators = [("rigid", False)], ("ms",)
     t_all = time.perf_counter()
-    res = dict(meta=dict(command="python benchmarks/stress/windmill_steps.py" + (" --quick" if a.quick else ""),
+    res = dict(meta=dict(command="python benchmarks/stress/windmill_steps.py" + (" " + " ".join(argv) if argv else ""),
                          date=time.strftime("%Y-%m-%d %H:%M:%S"), steps=STEPS, bound=BOUND,
                          load_avg_start=os.getloadavg()), rows=[])
     for blades, air in cases:
@@ -98,28 +111,32 @@ def main(argv=None):
             t0 = time.perf_counter()
             ref = one(model, params, ids, integ, *REFERENCE)
             ref_x = ref["hub_excursion_m"]
-            for k, dt in enumerate(DTS):
-                for rho in RHOS:
+            for dt in dts:
+                for rho in rhos:
                     r = one(model, params, ids, integ, dt, rho)
                     r.update(blades=blades, air=air, reference_excursion_m=ref_x)
-                    r["bounded"] = bool(r["finite"] and r["hub_excursion_m"] <= BOUND * ref_x and r["speed_dev"] < 0.05)
+                    r["bounded"] = bool(r["finite"] and r["hub_excursion_m"] <= BOUND * ref_x)
+                    r["speed_ok"] = bool(r["speed_dev"] < 0.05)
                     res["rows"].append(r)
-                    flag = ("ok  " if r["bounded"] else "GROW") if r["status"] == "SUCCESS" else ("STOP" if r["finite"] else "NaN!")
+                    flag = (("ok  " if r["speed_ok"] else "SLOW") if r["bounded"] else "GROW") if r["status"] == "SUCCESS" else (
+                        "STOP" if r["finite"] else "NaN!")
                     print(f"{flag} {blades:7s} air={air!s:5s} {integ:6s} dt {dt:<5} rho {rho:<4}: {r['status']:>14s}"
                           f" t {r['t_reached']:6.2f}  hub {1e3 * r['hub_excursion_m']:9.3g} mm (ref {1e3 * ref_x:.3g})  speed {r['speed_dev']:.1e}"
                           f"  viol {r['max_violation']:.1e}  its/step {r['iterations_per_step']:.2f}", flush=True)
             print(f"  ({blades}, air={air}, {integ}: {time.perf_counter() - t0:.0f} s incl. compile)", flush=True)
     rows = res["rows"]
     summary = dict(runs=len(rows), success=sum(r["status"] == "SUCCESS" for r in rows),
-                   bounded=sum(r["bounded"] for r in rows), nonfinite=sum(not r["finite"] for r in rows),
+                   bounded=sum(r["bounded"] for r in rows), speed_ok=sum(r.get("speed_ok", False) for r in rows),
+                   nonfinite=sum(not r["finite"] for r in rows),
                    stopped=[(r["blades"], r["air"], r["integrator"], r["dt"], r["rho_inf"], r["status"], r["t_reached"])
                             for r in rows if r["status"] != "SUCCESS"])
     res["summary"] = summary
     res["meta"]["total_wall_s"] = time.perf_counter() - t_all
     print(f"\n{summary['runs']} runs: {summary['success']} SUCCESS, {summary['bounded']} bounded, "
+          f"{summary['speed_ok']} with the rotor speed within 5 %, "
           f"{summary['nonfinite']} with non-finite output; stopped with a status: {summary['stopped']}")
     os.makedirs(a.out, exist_ok=True)
-    path = os.path.join(a.out, "stress_windmill_steps" + ("_quick" if a.quick else "") + ".json")
+    path = os.path.join(a.out, "stress_windmill_steps" + ("_quick" if a.quick else "") + a.tag + ".json")
     with open(path, "w") as fh:
         json.dump(res, fh, indent=1)
     print(f"wrote {os.path.normpath(path)} ({res['meta']['total_wall_s']:.0f} s)")
@@ -127,4 +144,6 @@ def main(argv=None):
 
 
 if __name__ == "__main__":
-    raise SystemExit(main())
+    import sys
+
+    raise SystemExit(main(sys.argv[1:]))
