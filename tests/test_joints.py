@@ -217,3 +217,44 @@ def test_save_every_not_dividing_the_steps_ends_at_t_end(slider):
     sim = jf.simulate(model, params, t_end=0.5, dt=0.01, save_every=7)
     np.testing.assert_allclose(sim.time, np.r_[np.arange(0.0, 0.5, 0.07), 0.5], atol=1e-12)
     np.testing.assert_allclose(sim.position[:, 0, 0], -0.5 * G * sim.time**2, rtol=1e-9, atol=1e-12)
+
+
+def _joint_kinds():
+    import itertools
+
+    from jfvbeam.elements.joints import JointKind
+
+    for grounded, lock, rot in itertools.product([False, True], [(1, 1, 1), (1, 0, 1), (0, 0, 0)],
+                                                 ["none", "all", "axis", "universal"]):
+        if rot == "none" and not any(lock):
+            continue
+        for axis in range(3):
+            for drive in (["", "angle", "velocity"] if rot == "axis" else [""]):
+                yield JointKind(grounded, lock, rot, axis, drive, "sine" if drive else "")
+
+
+def test_closed_form_constraint_rows_equal_autodiff_of_the_constraint():
+    """The reaction rows ``B`` (closed form) against forward-mode differentiation of the
+    constraint under spatial virtual motions, every joint kind, random frames and offsets."""
+    import jax
+    import jax.numpy as jnp
+
+    from jfvbeam.elements import joints
+    from jfvbeam.rotations import rotation_delta_from_g, rotation_from_g
+
+    rng = np.random.default_rng(7)
+    rot = lambda: np.asarray(rotation_from_g(rng.normal(size=3)))
+    for kind in _joint_kinds():
+        d = joints.JointData(rng.normal(size=3), rot(), rng.normal(size=3), rot(), jnp.asarray([0.4, 3.0, 0.2, 0.0]))
+        xa, Ra, xb, Rb, t = rng.normal(size=3), rot(), rng.normal(size=3), rot(), 0.7
+        phi, B = joints.constraint_and_rows(kind, xa, Ra, xb, Rb, d, t)
+
+        def moved(dz):
+            a = (xa + dz[:3], Ra + rotation_delta_from_g(dz[3:6]) @ Ra)
+            b = (xb, Rb) if kind.grounded else (xb + dz[6:9], Rb + rotation_delta_from_g(dz[9:12]) @ Rb)
+            return joints.constraint(kind, *a, *b, d, t)
+
+        z0 = jnp.zeros(6 * kind.n_nodes)
+        assert B.shape == (kind.n_equations, 6 * kind.n_nodes), kind
+        np.testing.assert_allclose(phi, moved(z0), rtol=0, atol=1e-15, err_msg=str(kind))
+        np.testing.assert_allclose(B, jax.jacfwd(moved)(z0), rtol=0, atol=4e-15, err_msg=str(kind))

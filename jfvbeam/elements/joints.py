@@ -17,7 +17,7 @@ Equations (all in side b's frame):
   with side b, and they stay perpendicular: ``e_i^a . e_j^b = 0``.
 
 Reactions follow from virtual work with spatial virtual rotations: ``B = dPhi/d(dx, dtheta)``
-(by ``jax.jacfwd`` of the perturbed constraint), nodal forces ``B^T lambda``.  The joint's
+(closed form, see :func:`_rows`), nodal forces ``B^T lambda``.  The joint's
 physical reaction on node ``a`` is the first six entries of ``B^T lambda``.
 """
 
@@ -25,12 +25,11 @@ from __future__ import annotations
 
 from typing import NamedTuple
 
-import jax
 import jax.numpy as jnp
 import numpy as np
 
 from .. import timefunctions
-from ..rotations import axial, rotation_delta_from_g
+from ..rotations import _EPS, axial, rotation_delta_from_g, skew
 from .beam3 import element_scope
 
 _scope = element_scope("jfvbeam.joint")
@@ -84,35 +83,82 @@ def drive_angle(kind: JointKind, params, t):
     return timefunctions.integral(kind.drive_fn, params, t)
 
 
-@_scope
-def constraint(kind: JointKind, xa, Ra, xb, Rb, d: JointData, t):
-    """Constraint residual ``Phi`` (n_equations,) from the two sides' positions and frames."""
+def _sides(kind: JointKind, xa, Ra, xb, Rb, d: JointData, theta):
+    """Attachment points and joint frames of both sides, and side b's node position."""
     Pa, Fa = xa + Ra @ d.f_a, Ra @ d.Q_a
     if kind.grounded:
-        Pb, Fb = d.f_b, d.Q_b
+        Pb, Fb, xb = d.f_b, d.Q_b, d.f_b
     else:
         Pb, Fb = xb + Rb @ d.f_b, Rb @ d.Q_b
     if kind.drive:
-        Fb = Fb @ _axis_rotation(kind.axis, drive_angle(kind, d.drive, t))
-    # whole-array operations rather than scalar picks: the residual is differentiated twice
-    # (virtual work, then the Jacobian), which multiplies every operation of the program
+        Fb = Fb @ _axis_rotation(kind.axis, theta)
+    return Pa, Fa, Pb, Fb, xb
+
+
+def _axis_pairs(kind: JointKind):
+    """Column pairs ``(a, b)`` of the dot-product equations ``Fa[:, a] . Fb[:, b] = 0``."""
+    k = kind.axis
+    i, j = (k + 1) % 3, (k + 2) % 3
+    if kind.rot == "axis":
+        return [(k, i), (k, j)] + ([(i, j)] if kind.drive else [])
+    if kind.rot == "universal":
+        return [(i, j)]
+    return []
+
+
+def _equations(kind: JointKind, Pa, Fa, Pb, Fb):
+    # whole-array operations rather than scalar picks: fewer operations to compile
     parts = []
-    lock = [c for c in range(3) if kind.pos_lock[c]]
-    if lock:
+    lock = np.array([c for c in range(3) if kind.pos_lock[c]], int)
+    if lock.size:
         rel = Fb.T @ (Pa - Pb)
-        parts.append(rel if len(lock) == 3 else rel[np.array(lock)])
+        parts.append(rel if lock.size == 3 else rel[lock])
     if kind.rot == "all":
         parts.append(axial(Fb.T @ Fa))
-    elif kind.rot == "axis":
-        k = kind.axis
-        i, j = (k + 1) % 3, (k + 2) % 3
-        parts.append(Fa[:, k] @ Fb[:, np.array([i, j])])
-        if kind.drive:
-            parts.append((Fb[:, j] @ Fa[:, i])[None])
-    elif kind.rot == "universal":
-        k = kind.axis
-        parts.append((Fa[:, (k + 1) % 3] @ Fb[:, (k + 2) % 3])[None])
+    pairs = np.array(_axis_pairs(kind), int).reshape(-1, 2)
+    if pairs.size:
+        parts.append(jnp.sum(Fa[:, pairs[:, 0]] * Fb[:, pairs[:, 1]], 0))
     return jnp.concatenate(parts)
+
+
+def _rows(kind: JointKind, xa, Pa, Fa, xb, Pb, Fb):
+    """``B = dPhi / d(dx_a, dth_a, dx_b, dth_b)`` (n_equations, 12), spatial virtual motions,
+    in closed form (a position lock ``n . (P_a - P_b)`` with ``n`` turning with side b; the
+    axial vector of ``C = F_b^T F_a``, whose rate is ``1/2 (tr C I - C) F_b^T (w_a - w_b)``;
+    a dot product ``u . w`` whose rate is ``(u x w) . (w_a - w_b)``)."""
+    parts = []
+    lock = np.array([c for c in range(3) if kind.pos_lock[c]], int)
+    if lock.size:
+        N = Fb[:, lock].T
+        ra, rb, dist = Pa - xa, Pb - xb, Pa - Pb
+        # rows n x r as N [r]x (one contraction; jnp.cross picks scalars)
+        parts.append(jnp.concatenate([N, -N @ skew(ra), -N, N @ skew(rb + dist)], 1))
+    Z = jnp.zeros((3, 3))
+    if kind.rot == "all":
+        C = Fb.T @ Fa
+        A = 0.5 * (jnp.trace(C) * jnp.eye(3) - C) @ Fb.T
+        parts.append(jnp.concatenate([Z, A, Z, -A], 1))
+    pairs = np.array(_axis_pairs(kind), int).reshape(-1, 2)
+    if pairs.size:
+        c = jnp.einsum("ijk,jp,kp->pi", _EPS, Fa[:, pairs[:, 0]], Fb[:, pairs[:, 1]])  # u x w
+        z = Z[: len(pairs)]
+        parts.append(jnp.concatenate([z, c, z, -c], 1))
+    B = jnp.concatenate(parts, 0)
+    return B[:, :6] if kind.grounded else B
+
+
+@_scope
+def constraint(kind: JointKind, xa, Ra, xb, Rb, d: JointData, t):
+    """Constraint residual ``Phi`` (n_equations,) from the two sides' positions and frames."""
+    Pa, Fa, Pb, Fb, _ = _sides(kind, xa, Ra, xb, Rb, d, drive_angle(kind, d.drive, t))
+    return _equations(kind, Pa, Fa, Pb, Fb)
+
+
+@_scope
+def constraint_and_rows(kind: JointKind, xa, Ra, xb, Rb, d: JointData, t):
+    """``Phi`` (n_equations,) and its rows ``B`` (n_equations, 6 n_nodes) of :func:`_rows`."""
+    Pa, Fa, Pb, Fb, xb = _sides(kind, xa, Ra, xb, Rb, d, drive_angle(kind, d.drive, t))
+    return _equations(kind, Pa, Fa, Pb, Fb), _rows(kind, xa, Pa, Fa, xb, Pb, Fb)
 
 
 def _split(kind, q):
@@ -140,53 +186,19 @@ def make_kernel(kind: JointKind, t):
         qa, qb = _split(kind, q)
         xa, Ra = config(qa, x_ref[0], R_ref[0])
         xb, Rb = config(qb, x_ref[1], R_ref[1])
-        phi = constraint(kind, xa, Ra, xb, Rb, d, t)
-
-        def perturbed(dz):  # spatial virtual displacements and rotations
-            dxa, dRa = xa + dz[:3], Ra + rotation_delta_from_g(dz[3:6]) @ Ra
-            if kind.grounded:
-                return constraint(kind, dxa, dRa, xb, Rb, d, t)
-            dxb, dRb = xb + dz[6:9], Rb + rotation_delta_from_g(dz[9:12]) @ Rb
-            return constraint(kind, dxa, dRa, dxb, dRb, d, t)
-
-        B = jax.jacfwd(perturbed)(jnp.zeros(6 * nn))
+        phi, B = constraint_and_rows(kind, xa, Ra, xb, Rb, d, t)
         return jnp.concatenate([B.T @ lam, phi]), None
 
     return kernel
 
 
 def reference_jacobian_rows(kind: JointKind, xa, Ra, xb, Rb, d, theta0=0.0):
-    """Constraint Jacobian rows (n_equations, 12) at a configuration, numpy, spatial virtual
-    motions ``(dx_a, dth_a, dx_b, dth_b)``; used by the builder to find redundant constraints."""
-    Pa, Fa = xa + Ra @ d[0], Ra @ d[1]
-    Pb, Fb = (d[2], d[3]) if kind.grounded else (xb + Rb @ d[2], Rb @ d[3])
-    if kind.drive:
-        Fb = Fb @ np.asarray(_axis_rotation(kind.axis, theta0))
-    ra, rb, dist = Pa - xa, Pb - (xb if not kind.grounded else Pb), Pa - Pb
-    rows = []
-    for c in range(3):
-        if kind.pos_lock[c]:
-            n = Fb[:, c]
-            rows.append(np.concatenate([n, np.cross(ra, n), -n, -np.cross(rb, n) + np.cross(n, dist)]))
-    if kind.rot == "all":
-        cols = []
-        for m in range(3):
-            e = np.zeros(3)
-            e[m] = 1.0
-            S = Fb.T @ np.cross(e, Fa.T).T  # Fb^T [e]x Fa
-            cols.append(0.5 * np.array([S[2, 1] - S[1, 2], S[0, 2] - S[2, 0], S[1, 0] - S[0, 1]]))
-        A = np.stack(cols, 1)  # d axial / d (dth_a - dth_b)
-        for r in A:
-            rows.append(np.concatenate([np.zeros(3), r, np.zeros(3), -r]))
-    elif kind.rot == "axis":
-        k = kind.axis
-        i, j = (k + 1) % 3, (k + 2) % 3
-        pairs = [(Fa[:, k], Fb[:, i]), (Fa[:, k], Fb[:, j])] + ([(Fa[:, i], Fb[:, j])] if kind.drive else [])
-    elif kind.rot == "universal":
-        k = kind.axis
-        pairs = [(Fa[:, (k + 1) % 3], Fb[:, (k + 2) % 3])]
-    if kind.rot in ("axis", "universal"):
-        for u, w in pairs:  # phi = u . w, u turns with a, w with b
-            rows.append(np.concatenate([np.zeros(3), np.cross(u, w), np.zeros(3), np.cross(w, u)]))
-    B = np.array(rows).reshape(-1, 12)
-    return B[:, :6] if kind.grounded else B
+    """Constraint Jacobian rows (n_equations, 6 n_nodes) at a configuration, numpy, spatial
+    virtual motions ``(dx_a, dth_a, dx_b, dth_b)``; used by the builder to find redundant
+    constraints.  ``d = (f_a, Q_a, f_b, Q_b)``; ``theta0`` the drive angle."""
+    xa, Ra = np.asarray(xa, float), np.asarray(Ra, float)
+    xb = np.zeros(3) if xb is None else np.asarray(xb, float)
+    Rb = np.eye(3) if Rb is None else np.asarray(Rb, float)
+    jd = JointData(*(np.asarray(a, float) for a in d), drive=np.zeros(1))
+    Pa, Fa, Pb, Fb, xb = _sides(kind, xa, Ra, xb, Rb, jd, theta0)
+    return np.asarray(_rows(kind, xa, Pa, Fa, xb, Pb, Fb))
