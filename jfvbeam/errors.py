@@ -24,6 +24,7 @@ class Status(enum.IntEnum):
     STEP_TOO_SMALL = 3  # step cutting reached the minimum step
     DIVERGED = 4  # converged steps, but the solution blew up (huge strains, non-finite state)
     ROTATION_TOO_LARGE = 5  # a node rotation from the reference beyond the differentiable range
+    ERROR_TOO_LARGE = 6  # the local error estimate stayed above ``error_tol`` at the minimum step
 
     def describe(self):
         return {
@@ -35,4 +36,6 @@ class Status(enum.IntEnum):
                "or a non-finite state): a physical or numerical instability (try rho_inf < 1 or a smaller step)",
             5: "a node rotation from the reference exceeds 0.9 pi, beyond the range of the one-increment "
                "(total-Lagrangian) form used for derivatives",
+            6: "the local error estimate (corrector minus predictor) stayed above error_tol at the "
+               "smallest step allowed by max_cuts",
         }[int(self)]

@@ -50,6 +50,9 @@ SLOW_TESTS = {
     "tests/test_banded.py::test_static_solution_equals_the_dense_one[tree]",  # 49 s ([chain], [loop])
     "tests/test_dynamics_energy.py::test_rho_one_integrators_agree",  # 42 s
     "tests/test_dynamics_viscoelastic.py::test_decay_rate_and_history[0.05-galpha-0.6]",  # 37 s
+    # session 6: two more 25 000-step runs (~80 s); the default run keeps seed "a" (H1 FRF,
+    # excitation) and the generator's reproducibility (test_noise_rms_and_band_*)
+    "tests/test_random_response.py::test_same_seed_same_result_one_compilation",
 }
 
 

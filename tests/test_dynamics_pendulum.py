@@ -206,3 +206,31 @@ def test_energy_trapezoidal_rho_one(pendulums):
     # drift per period third order (the sampled turning point is off by <= dt / 2, where
     # the energy error is stationary: O(dt^2) relative) -> within 0.1
     assert np.all(np.abs(p_drift - 3.0) < 0.1)
+
+
+def test_error_control_meets_the_tolerance_at_coarse_steps(pendulums):
+    """At 16 steps per period the fixed-step period error is 12 %; with ``error_tol`` the
+    steps are cut until the local error estimate fits, and the period error (against the
+    exact elliptic-integral period) falls below the tolerance, shrinking with it.  Outputs
+    stay on the requested grid; an unreachable tolerance stops with ERROR_TOO_LARGE."""
+    model, params = pendulums
+    div = 16
+    dt = T_EXACT / div
+    t_end = N_STEPS * dt
+    fixed = period(run(pendulums, "ms", 0.6, div), "rev", t_end) / T_EXACT - 1.0
+    errs = {}
+    for tol in (1e-2, 1e-3):
+        sim = jf.simulate(model, params, t_end, dt, integrator="ms", rho_inf=0.6, error_tol=tol)
+        errs[tol] = period(sim, "rev", t_end) / T_EXACT - 1.0
+        print(f"error_tol {tol:g}: {sim.steps} steps ({sim.cuts} cuts) for {N_STEPS} outputs, period error "
+              f"{errs[tol]:+.2e} (fixed dt = T/{div}: {fixed:+.2e})")
+        assert sim.steps > 2 * N_STEPS
+        np.testing.assert_allclose(sim.time, np.arange(N_STEPS + 1) * dt, rtol=1e-12, atol=0)
+        assert abs(errs[tol]) < tol
+        assert sim.violation.max() < 1e-10
+    assert abs(fixed) > 0.1
+    assert abs(errs[1e-3]) < abs(errs[1e-2]) / 5
+    with pytest.raises(jf.SolverError, match="local error estimate"):
+        jf.simulate(model, params, t_end, dt, integrator="ms", rho_inf=0.6, error_tol=1e-9)
+    with pytest.raises(ValueError, match="error_tol"):
+        jf.simulate(model, params, t_end, dt, error_tol=0.0)

@@ -51,16 +51,27 @@ def modes(cantilever):
     return jf.solve_modes(model, params, n_modes=10)
 
 
+class _Runs(dict):
+    """The runs by key, each simulated on first use (the default test run needs only "a")."""
+
+    SEEDS = {"a": 0, "a_again": 0, "b": 1}
+
+    def __init__(self, cantilever):
+        super().__init__()
+        self.model, self.params = cantilever[:2]
+
+    def __missing__(self, key):
+        t0 = time.perf_counter()
+        r = rr.random_response(self.model, self.params, "shaker", f_max=F_MAX, duration=T, dt=DT, rms=RMS,
+                               seed=self.SEEDS[key], df=DF)
+        print(f"random_response {key}: {time.perf_counter() - t0:.1f} s ({r.simulation.steps} steps)")
+        self[key] = r
+        return r
+
+
 @pytest.fixture(scope="module")
 def runs(cantilever):
-    model, params, _ = cantilever
-    out = {}
-    for key, seed in (("a", 0), ("a_again", 0), ("b", 1)):
-        t0 = time.perf_counter()
-        out[key] = rr.random_response(model, params, "shaker", f_max=F_MAX, duration=T, dt=DT, rms=RMS, seed=seed,
-                                      df=DF)
-        print(f"random_response seed {seed}: {time.perf_counter() - t0:.1f} s ({out[key].simulation.steps} steps)")
-    return out
+    return _Runs(cantilever)
 
 
 def test_psd_peaks_match_modal_frequencies_within_df(runs, modes):

@@ -6,6 +6,8 @@ Run from the repository root::
     python benchmarks/stress/windmill_steps.py --cases elastic-vacuo,rigid-air \
         --dts 0.005,0.02,0.05 --rhos 0,0.5,1 --tag _elastic_air                # 40 runs
     python benchmarks/stress/windmill_steps.py --quick   # rigid blades, ms only: ~2.5 min
+    python benchmarks/stress/windmill_steps.py --cases rigid-vacuo --dts 0.01,0.015,0.02,0.03,0.05 \
+        --rhos 0.25,0.5,0.75 --error-tol 0.01 --tag _error_tol   # local error control on
 
 The paper's windmill (``jfvbeam.examples.windmill``) at 20 rad/s, stable in vacuo (every
 mode neutral without structural damping), with rigid and elastic blades, and in air at
@@ -67,10 +69,10 @@ def finite(sim, upto):
     return bool(all(np.all(np.isfinite(np.asarray(a)[:upto])) for a in arrays))
 
 
-def one(model, params, ids, integrator, dt, rho):
+def one(model, params, ids, integrator, dt, rho, error_tol=None):
     t0 = time.perf_counter()
     sim = jf.simulate(model, params, t_end=STEPS * dt, dt=dt, integrator=integrator, rho_inf=rho,
-                      newton_options=OPTS, save_every=1, raise_on_failure=False)
+                      newton_options=OPTS, save_every=1, raise_on_failure=False, error_tol=error_tol)
     wall = time.perf_counter() - t0
     upto = len(sim.time)  # a failed run returns the steps before the failure
     out = W.windmill_outputs(sim, ids)
@@ -81,7 +83,7 @@ def one(model, params, ids, integrator, dt, rho):
                speed_dev=float(np.max(np.abs(speed / 20.0 - 1.0))),
                max_violation=float(np.nanmax(np.asarray(sim.violation)[:upto])),
                iterations_per_step=float(np.asarray(sim.iterations)[1:].sum() / max(sim.steps, 1)),
-               cuts=int(sim.cuts), wall_s=wall,
+               cuts=int(sim.cuts), steps=int(sim.steps), error_tol=error_tol, wall_s=wall,
                message=None if sim.status == jf.Status.SUCCESS else sim.status.describe())
     return row
 
@@ -93,6 +95,8 @@ def main(argv=None):
     ap.add_argument("--integrators", default="ms,galpha")
     ap.add_argument("--dts", default=",".join(map(str, DTS)))
     ap.add_argument("--rhos", default=",".join(map(str, RHOS)))
+    ap.add_argument("--error-tol", type=float, default=None,
+                    help="simulate(error_tol=...) for every run but the reference (local error control)")
     ap.add_argument("--tag", default="", help="suffix of the JSON file name")
     ap.add_argument("--out", default=os.path.join(HERE, "..", "results"))
     a = ap.parse_args(argv)
@@ -113,7 +117,7 @@ def main(argv=None):
             ref_x = ref["hub_excursion_m"]
             for dt in dts:
                 for rho in rhos:
-                    r = one(model, params, ids, integ, dt, rho)
+                    r = one(model, params, ids, integ, dt, rho, a.error_tol)
                     r.update(blades=blades, air=air, reference_excursion_m=ref_x)
                     r["bounded"] = bool(r["finite"] and r["hub_excursion_m"] <= BOUND * ref_x)
                     r["speed_ok"] = bool(r["speed_dev"] < 0.05)
@@ -122,7 +126,7 @@ def main(argv=None):
                         "STOP" if r["finite"] else "NaN!")
                     print(f"{flag} {blades:7s} air={air!s:5s} {integ:6s} dt {dt:<5} rho {rho:<4}: {r['status']:>14s}"
                           f" t {r['t_reached']:6.2f}  hub {1e3 * r['hub_excursion_m']:9.3g} mm (ref {1e3 * ref_x:.3g})  speed {r['speed_dev']:.1e}"
-                          f"  viol {r['max_violation']:.1e}  its/step {r['iterations_per_step']:.2f}", flush=True)
+                          f"  viol {r['max_violation']:.1e}  its/step {r['iterations_per_step']:.2f}  steps {r['steps']}", flush=True)
             print(f"  ({blades}, air={air}, {integ}: {time.perf_counter() - t0:.0f} s incl. compile)", flush=True)
     rows = res["rows"]
     summary = dict(runs=len(rows), success=sum(r["status"] == "SUCCESS" for r in rows),

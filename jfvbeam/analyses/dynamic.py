@@ -193,6 +193,16 @@ def _joint_accel_kernel(kind, t0):
     return kernel
 
 
+def _local_error(q, q_pred, L):
+    """Local error estimate of a step: the largest difference between the converged node
+    increments ``q`` and the Taylor predictor's, relative to the largest increment
+    (positions divided by the model size ``L``, rotation parameters as they are).  Both
+    are accurate to O(h^2), so the difference is the step's O(h^3) local error up to a
+    constant (the predictor-corrector estimate of multistep codes)."""
+    w = jnp.tile(jnp.array([1.0 / L] * 3 + [1.0] * 3), q.shape[0] // 6)
+    return jnp.max(jnp.abs(w * (q - q_pred))) / jnp.maximum(jnp.max(jnp.abs(w * q)), 1e-14)
+
+
 def _diverged(st: State, L):
     """A converged state that has blown up: non-finite, or strains no structure survives."""
     bad = ~jnp.all(jnp.isfinite(st.x)) | ~jnp.all(jnp.isfinite(st.R))
@@ -319,6 +329,7 @@ class _Carry(NamedTuple):
     theta_local: jnp.ndarray
     reactions: jnp.ndarray
     violation: jnp.ndarray
+    h_next: jnp.ndarray  # step to try next (error control: kept across output steps)
 
 
 class Outputs(NamedTuple):
@@ -368,12 +379,13 @@ def _energy(model, params, st, kin_all, sec_psi, dv: Derived):
 
 
 def _build_run(model: Model, kind: str, opts: NewtonOptions, save_every: int, n_out: int, n_steps: int, max_cuts: int,
-               progress: bool, differentiable: bool = False, checkpoint: bool = True):
+               progress: bool, differentiable: bool = False, checkpoint: bool = True, error_control: bool = False):
     """The jitted time loop.  ``differentiable``: fixed steps (no step cuts, whose
     ``while_loop`` reverse mode cannot cross) and each output interval rematerialised in
     the backward pass (``jax.checkpoint``), so reverse-mode memory grows with the number of
     outputs, not of steps.  Each step's Newton solve is differentiated by the implicit
-    function theorem in both cases."""
+    function theorem in both cases.  ``error_control``: reject steps whose local error
+    estimate (:func:`_local_error`) exceeds the traced ``tol`` of ``run`` (off: no code)."""
     free = model.free_dofs
     N, nm = model.n_nodes, model.n_multipliers
     nz = model.n_unknowns
@@ -433,7 +445,7 @@ def _build_run(model: Model, kind: str, opts: NewtonOptions, save_every: int, n_
 
     solve_step = implicit_root(_residual, _jacobian, _solve, free, plan)
 
-    def step(params, carry: _Carry, h, rho, t_stop):
+    def step(params, carry: _Carry, h, rho, t_stop, tol):
         """Advance by at most ``h`` (cut on failure) until ``t_stop``."""
 
         def cond(s):
@@ -457,6 +469,11 @@ def _build_run(model: Model, kind: str, opts: NewtonOptions, save_every: int, n_
                                                          jax.lax.stop_gradient(z0))
             res = NewtonResult(zq, r_iters, r_status, r_norm, jnp.zeros(()))
             ok = res.status == Status.SUCCESS
+            if error_control:
+                err = _local_error(res.q[: 6 * N], z0[: 6 * N], L)
+                accurate = err <= tol
+                res = res._replace(status=jnp.where(ok & ~accurate, Status.ERROR_TOO_LARGE, res.status))
+                ok = ok & accurate
             q, kin, sec, reac, viol = post(params, cr.st, cr.hist, c, t_new, res.q)
             new_st = State(
                 x=cr.st.x + q[:, :3],
@@ -470,10 +487,15 @@ def _build_run(model: Model, kind: str, opts: NewtonOptions, save_every: int, n_
             new = _Carry(new_st, new_hist, res.q, t_new, hh, jnp.bool_(False), cr.status,
                          cr.iters + res.iterations, cr.steps + 1, cr.cuts, res.residual_norm,
                          sec.theta if sec is not None else cr.theta,
-                         sec.theta_local if sec is not None else cr.theta_local, reac, viol)
+                         sec.theta_local if sec is not None else cr.theta_local, reac, viol, cr.h_next)
             failed = cr._replace(iters=cr.iters + res.iterations, cuts=cr.cuts + 1, resnorm=res.residual_norm)
             cr2 = jax.tree_util.tree_map(lambda a, b: jnp.where(ok, a, b), new, failed)
-            h_next = jnp.where(ok, jnp.minimum(2.0 * h_try, h), 0.5 * h_try)
+            grow = 2.0 * h_try
+            if error_control:  # the estimate scales with h^3: double only when 8 err fits
+                grow = jnp.where(8.0 * err <= tol, grow, h_try)
+            h_next = jnp.where(ok, jnp.minimum(grow, h), 0.5 * h_try)
+            if error_control:  # the next output interval starts from the size that worked
+                cr2 = cr2._replace(h_next=jnp.where(ok, h_next, cr2.h_next))
             give_up = (~ok) & (h_next < h * 0.5**max_cuts)
             cr2 = cr2._replace(status=jnp.where(give_up, res.status, cr2.status).astype(jnp.int32))
             cr2 = cr2._replace(status=jnp.where(ok & _diverged(new_st, L), Status.DIVERGED,
@@ -483,7 +505,7 @@ def _build_run(model: Model, kind: str, opts: NewtonOptions, save_every: int, n_
         if differentiable:  # one attempt; a failure stops the run with its status
             carry, _ = body((carry, h))
             return carry
-        carry, _ = jax.lax.while_loop(cond, body, (carry, h))
+        carry, _ = jax.lax.while_loop(cond, body, (carry, carry.h_next if error_control else h))
         return carry
 
     def force_scale_dyn(bundle, t):
@@ -510,7 +532,7 @@ def _build_run(model: Model, kind: str, opts: NewtonOptions, save_every: int, n_
         return Outputs(carry.t, st.x, st.R, hist.v, hist.w, carry.theta, carry.theta_local, carry.reactions,
                        ke, se, pe, carry.violation, its)
 
-    def run(params, carry0: _Carry, h, rho, k0=0):
+    def run(params, carry0: _Carry, h, rho, k0=0, tol=jnp.inf):
         """``k0``: index of the step ``carry0`` ends (a restart); step ``j``'s target time is
         always ``j h``, so a restarted run repeats the uninterrupted one bit for bit."""
         params = (params, derive(model, params))
@@ -520,7 +542,7 @@ def _build_run(model: Model, kind: str, opts: NewtonOptions, save_every: int, n_
             t_stop = (k0 + jnp.minimum((k + 1) * save_every, n_steps)) * h  # the last chunk may be short
 
             def one(i, cr):
-                return step(params, cr, h, rho, jnp.minimum((k0 + k * save_every + i + 1) * h, t_stop))
+                return step(params, cr, h, rho, jnp.minimum((k0 + k * save_every + i + 1) * h, t_stop), tol)
 
             carry = jax.lax.fori_loop(0, save_every, one, carry)
             if progress and not differentiable:
@@ -727,7 +749,7 @@ def _check_run(integrator, dt, rho_inf, t_end, save_every):
 def _initial_carry(model, integrator, params, st0, h):
     st, hist, z, out0 = _initial(model, integrator, params, st0)
     return _Carry(st, hist, z, jnp.zeros(()), h, jnp.bool_(True), jnp.int32(0), jnp.int32(0),
-                  jnp.int32(0), jnp.int32(0), jnp.zeros(()), *out0)
+                  jnp.int32(0), jnp.int32(0), jnp.zeros(()), *out0, h)
 
 
 @dataclass(frozen=True)
@@ -773,10 +795,10 @@ class Restart:
 
 
 def _runner(model, integrator, newton_options, save_every, n_out, n_steps, max_cuts, progress, differentiable,
-            checkpoint=True):
+            checkpoint=True, error_control=False):
     """``(params, state0, h, rho) -> (final carry, Outputs)``: consistent start, then the loop."""
     run = _build_run(model, integrator, newton_options, save_every, n_out, n_steps, max_cuts, progress,
-                     differentiable, checkpoint)
+                     differentiable, checkpoint, error_control)
 
     def go(params, st0, h, rho):
         return run(params, _initial_carry(model, integrator, params, st0, h), h, rho)
@@ -819,7 +841,7 @@ def simulate(model: Model, params: Params, t_end: float, dt: float, *, integrato
              save_every: int = 1, max_cuts: int = 6,
              newton_options: NewtonOptions = NewtonOptions(xtol=1e-10, max_iter=25, jacobian_reuse=4),
              progress: bool = False, raise_on_failure: bool = True, state: State | None = None,
-             restart: Restart | None = None) -> Simulation:
+             restart: Restart | None = None, error_tol: float | None = None) -> Simulation:
     """Integrate the model from its initial state to ``t_end`` (s) with step ``dt`` (s).
 
     ``integrator``: "ms" (MBDyn's two-step method, default), "galpha" (generalised-alpha,
@@ -830,6 +852,14 @@ def simulate(model: Model, params: Params, t_end: float, dt: float, *, integrato
     Jacobian; use 1 for full Newton).  On a Newton failure the
     step is halved up to ``max_cuts`` times; then :class:`SolverError` states the time and
     step (or, with ``raise_on_failure=False``, the partial history is returned).
+
+    ``error_tol`` (e.g. 1e-2; default ``None``: off): also reject and halve a converged
+    step whose local error estimate (corrector minus Taylor predictor, relative to the
+    step's largest node increment) exceeds it, and double the step back only while eight
+    times the estimate fits.  It catches steps too large for the motion (a fast rotor at a
+    few steps per revolution), where a converged run can otherwise drift or grow without
+    an error; status ``ERROR_TOO_LARGE`` after ``max_cuts`` cuts.  One compiled loop
+    serves every tolerance (turning the control on compiles another).
 
     ``restart``: continue from ``previous.restart`` (a :class:`Restart`, also
     :meth:`Restart.load` from a file) to the absolute time ``t_end``, with the same
@@ -850,7 +880,11 @@ def simulate(model: Model, params: Params, t_end: float, dt: float, *, integrato
         if not t_end > t0:
             raise ValueError(f"restart at t = {t0} s: t_end = {t_end} must be later")
     n_steps, n_out = _check_run(integrator, dt, rho_inf, t_end - t0, save_every)
-    key = ("dynamic", integrator, newton_options, int(save_every), n_out, n_steps, int(max_cuts), bool(progress))
+    if error_tol is not None and not (np.isfinite(error_tol) and error_tol > 0):
+        raise ValueError(f"error_tol must be > 0 or None, got {error_tol}")
+    control = error_tol is not None
+    key = ("dynamic", integrator, newton_options, int(save_every), n_out, n_steps, int(max_cuts), bool(progress),
+           control)
 
     # two programs: the consistent start (initial accelerations and multipliers), compiled
     # once per model and integrator whatever the run's length, and the stepping loop
@@ -859,7 +893,7 @@ def simulate(model: Model, params: Params, t_end: float, dt: float, *, integrato
 
     def build(mv):
         go = _runner(mv, integrator, newton_options, int(save_every), n_out, n_steps, int(max_cuts), bool(progress),
-                     False)
+                     False, error_control=control)
         return init, jax.jit(go.resume)
 
     fns = model.cached(key, build)
@@ -868,7 +902,8 @@ def simulate(model: Model, params: Params, t_end: float, dt: float, *, integrato
         carry0, k0 = fns[0](params, st0, jnp.float64(dt)), 0
     else:
         carry0, k0 = restart.carry, restart.step
-    carry, outs = fns[1](params, carry0, jnp.float64(dt), jnp.float64(rho_inf), jnp.int32(k0))
+    tol = jnp.float64(error_tol if control else jnp.inf)
+    carry, outs = fns[1](params, carry0, jnp.float64(dt), jnp.float64(rho_inf), jnp.int32(k0), tol)
     status = Status(int(carry.status))
     if status != Status.SUCCESS and raise_on_failure:
         raise SolverError(
