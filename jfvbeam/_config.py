@@ -1,12 +1,25 @@
-"""Process-wide JAX settings: float64 and the persistent compilation cache.
+"""Process-wide JAX settings: float64, the persistent compilation cache, fast compiles.
 
 Set ``JFVBEAM_NO_CACHE=1`` to leave the compilation cache off, or ``JFVBEAM_CACHE_DIR``
 to move it (default ``~/.cache/jfvbeam/jax``).
+
+Set ``JFVBEAM_FAST_COMPILE=1`` (in the environment, before the first JAX computation of
+the process) to compile with XLA's backend optimisation level 0 and without the CPU
+fusion emitters: on the 2-core development machine the windmill compiles in 11 s instead
+of 22 s and its steps run 2.2 times slower.  Worth it for exploration and tests (short
+runs, many models), not for long simulations or benchmarks.  The test suite turns it on.
 """
 
 import os
 
-import jax
+FAST_COMPILE_FLAGS = ("--xla_backend_optimization_level=0", "--xla_cpu_use_fusion_emitters=false")
+
+if os.environ.get("JFVBEAM_FAST_COMPILE", "0") not in ("", "0"):
+    _flags = os.environ.get("XLA_FLAGS", "").split()
+    _names = {f.split("=")[0] for f in _flags}
+    os.environ["XLA_FLAGS"] = " ".join(_flags + [f for f in FAST_COMPILE_FLAGS if f.split("=")[0] not in _names])
+
+import jax  # noqa: E402
 
 jax.config.update("jax_enable_x64", True)
 

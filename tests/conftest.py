@@ -13,6 +13,12 @@ os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 # writer (compilation_cache.put_executable_and_time).  Off under CI; on for developers.
 if os.environ.get("CI"):
     os.environ.setdefault("JFVBEAM_NO_CACHE", "1")
+# compile fast, run slower (XLA backend optimisation level 0, no CPU fusion emitters; see
+# jfvbeam/_config.py): test programs are compiled once and run briefly.  Measured cold on
+# the 2-core machine (2 workers): six compile-bound files 266 -> 89 s, three run-bound
+# ones 158 -> 106 s.  Set JFVBEAM_FAST_COMPILE=0 to test the optimised code.  Notebook
+# kernels inherit the environment.
+os.environ.setdefault("JFVBEAM_FAST_COMPILE", "1")
 
 import jfvbeam  # noqa: E402,F401  (enables float64 and the compilation cache)
 

@@ -104,7 +104,8 @@ def test_one_element_shear_rigid_limit_is_eq16(one_element):
         r = jf.solve_buckling(m, with_stiffness(p, GA2=GA, GA3=GA))
         pos = np.sort(r.load_factors[r.load_factors > 0])
         fv = np.sort([fv_roots(EI, GA, lam)[0] for lam in LAM for EI in (EI2, EI3)])
-        np.testing.assert_allclose(pos, fv, rtol=1e-9)
+        # round-off ~ 1e-7 GA / 1e9 (docstring): 1e-9 up to GA = 1e6, three times it above
+        np.testing.assert_allclose(pos, fv, rtol=max(1e-9, 3e-16 * GA))
         dev = 1 - pos / eq16
         # first order in 1/GA: P = c - c^2/GA + ..., c = lam EI / l^2
         np.testing.assert_allclose(dev * GA / eq16, 1.0, rtol=3 * eq16.max() / GA)

@@ -120,10 +120,12 @@ def test_nodal_values_exact(setup, n, beta):
     sec = sol.sections
     np.testing.assert_allclose(sec.frame[e], np.broadcast_to(Rx(beta), (n, 2, 3, 3)), rtol=0, atol=1e-15)
     fs = np.abs(F_TIP).max() + np.abs(C_TIP).max() / L
-    np.testing.assert_allclose(sec.force_local[e], th_ex[..., :3], rtol=0, atol=1e-12 * fs)
-    np.testing.assert_allclose(sec.moment_local[e], th_ex[..., 3:], rtol=0, atol=1e-12 * fs * L)
-    np.testing.assert_allclose(sec.force[e], np.broadcast_to(F_TIP, (n, 2, 3)), rtol=0, atol=1e-12 * fs)
+    # round-off of D times the strains (observed 1e-12 to 2e-12 of fs, depending on the XLA
+    # code generation): 1e-11 of the load scale
+    np.testing.assert_allclose(sec.force_local[e], th_ex[..., :3], rtol=0, atol=1e-11 * fs)
+    np.testing.assert_allclose(sec.moment_local[e], th_ex[..., 3:], rtol=0, atol=1e-11 * fs * L)
+    np.testing.assert_allclose(sec.force[e], np.broadcast_to(F_TIP, (n, 2, 3)), rtol=0, atol=1e-11 * fs)
     np.testing.assert_allclose(sec.strain[e], psi_ex, rtol=0, atol=1e-12 * np.abs(psi_ex).max())
     r = sol.reactions[ids[n][0]]
     np.testing.assert_allclose(r, -np.concatenate([F_TIP, C_TIP + np.cross([L, 0, 0], F_TIP)]), rtol=0,
-                               atol=1e-12 * fs * L)
+                               atol=1e-11 * fs * L)

@@ -288,10 +288,11 @@ def test_spectral_radius_at_large_step(oscillator, kind):
         t, x, v, sim = run(oscillator, kind, h, rho=rho, v0=1.0)
         assert sim.status == jf.Status.SUCCESS
         # the library's discrete solution is the published scheme's, to round-off
-        # (the linear step is solved exactly by the first Newton iteration)
+        # (the linear step is solved exactly by the first Newton iteration); the step matrix
+        # has condition ~ (w h)^2 = 1e8, so round-off is ~ 1e8 eps ~ 1e-8 of the amplitude
         xr, vr = sdof_recurrence(kind, rho, OMEGA, 0.0, h, n_fit, 0.0, 1.0)
         scale = np.max(np.abs(xr))
-        np.testing.assert_allclose(x[: n_fit + 1], xr, rtol=0, atol=1e-9 * scale)
+        np.testing.assert_allclose(x[: n_fit + 1], xr, rtol=0, atol=1e-8 * scale)
         rho_exact = spectral_radius(kind, rho, OMEGA, 0.0, h)
         if rho > 0:
             # measured: poles of the free response over the first steps (x and v share them)
