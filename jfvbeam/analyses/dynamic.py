@@ -194,13 +194,16 @@ def _joint_accel_kernel(kind, t0):
 
 
 def _local_error(q, q_pred, L):
-    """Local error estimate of a step: the largest difference between the converged node
-    increments ``q`` and the Taylor predictor's, relative to the largest increment
-    (positions divided by the model size ``L``, rotation parameters as they are).  Both
-    are accurate to O(h^2), so the difference is the step's O(h^3) local error up to a
-    constant (the predictor-corrector estimate of multistep codes)."""
+    """Local error estimate of a step: the difference between the converged node increments
+    ``q`` and the Taylor predictor's, relative to the increments, both in the 2-norm over
+    the nodes (positions divided by the model size ``L``, rotation parameters as they
+    are).  Both are accurate to O(h^2), so the difference is the step's O(h^3) local error
+    up to a constant (the predictor-corrector estimate of multistep codes).  The 2-norm,
+    not the largest component: a few stiff dofs that no step resolves (their predictor
+    error does not fall with h) would otherwise stop the run with ERROR_TOO_LARGE (on the
+    windmill, 10 of 30 large-step runs with the largest component, 5 with the 2-norm)."""
     w = jnp.tile(jnp.array([1.0 / L] * 3 + [1.0] * 3), q.shape[0] // 6)
-    return jnp.max(jnp.abs(w * (q - q_pred))) / jnp.maximum(jnp.max(jnp.abs(w * q)), 1e-14)
+    return jnp.sqrt(jnp.sum((w * (q - q_pred)) ** 2)) / jnp.maximum(jnp.sqrt(jnp.sum((w * q) ** 2)), 1e-14)
 
 
 def _diverged(st: State, L):
@@ -855,7 +858,7 @@ def simulate(model: Model, params: Params, t_end: float, dt: float, *, integrato
 
     ``error_tol`` (e.g. 1e-2; default ``None``: off): also reject and halve a converged
     step whose local error estimate (corrector minus Taylor predictor, relative to the
-    step's largest node increment) exceeds it, and double the step back only while eight
+    step's node increments, 2-norms) exceeds it, and double the step back only while eight
     times the estimate fits.  It catches steps too large for the motion (a fast rotor at a
     few steps per revolution), where a converged run can otherwise drift or grow without
     an error; status ``ERROR_TOO_LARGE`` after ``max_cuts`` cuts.  One compiled loop
