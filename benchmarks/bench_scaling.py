@@ -1,14 +1,15 @@
 """Cost of one Newton iteration against model size: dense against block-tridiagonal solves.
 
-One iteration = residual + element Jacobians (jacfwd, vmapped) + assembly + factorisation +
-solve, jitted, at a deformed state of the static problem.  Two topologies:
+One iteration = residual + element Jacobians (the beam's closed form, vmapped) + assembly +
+factorisation + solve, jitted, at a deformed state of the static problem.  Two topologies:
 
 * chain: a clamped cantilever of N elements;
 * tree: a clamped tower of N/4 elements carrying three branches of N/4 elements each, welded
   to its top by total joints (the shape of a rotor on a tower).
 
 Prints a table (compile time apart, best-of run times), the fitted log-log slope of the
-banded iteration time over N >= 100, and the element residual + Jacobian time per element;
+banded iteration time over N >= 100, and the element residual + Jacobian time per element
+(closed form, and ``jax.jacfwd`` of the residual side by side);
 writes ``results/bench_scaling.json`` and ``results/bench_scaling.png``.
 
     python benchmarks/bench_scaling.py            # N = 10 ... 10^4 (a few minutes)
@@ -83,13 +84,17 @@ def measure(model, params, solver, repeats):
             return solve_equilibrated(J[jnp.ix_(free, free)], -r[free])
         return banded.solve_free(plan, banded.factor(J), -r[free])
 
-    def elements(z):  # element residuals and Jacobians only (no scatter, no solve)
+    def elements(z):  # element residuals and Jacobians only (no scatter, no solve): closed form
+        t = terms[0]
+        return jax.vmap(t.jacobian)(z[t.idx], t.data)[:2]
+
+    def elements_jacfwd(z):  # the same by forward-mode differentiation of the residual
         t = terms[0]
         f = lambda zl, d: t.kernel(zl, d)[0]  # noqa: E731
         return jax.vmap(jax.jacfwd(f))(z[t.idx], t.data)
 
     out = {}
-    for name, fn in (("iteration", iteration), ("elements", elements)):
+    for name, fn in (("iteration", iteration), ("elements", elements), ("elements_jacfwd", elements_jacfwd)):
         jf_ = jax.jit(fn)
         t0 = time.perf_counter()
         jax.block_until_ready(jf_(z))
@@ -108,7 +113,7 @@ def main():
     sizes = [10, 30, 100, 300, 1000] + ([] if args.quick else [3000, 10000])
     rows = []
     print(f"{'topology':>8} {'N':>6} {'unknowns':>8} {'solver':>7} {'levels x block':>14} {'compile s':>9} "
-          f"{'iteration ms':>12} {'elements us/el':>14}")
+          f"{'iteration ms':>12} {'elements us/el':>14} {'jacfwd us/el':>12}")
     for topo, build in (("chain", chain), ("tree", tree)):
         for n in sizes:
             model, params = build(n)
@@ -121,7 +126,8 @@ def main():
                 rows.append(row)
                 lb = f"{m['levels']} x {m['block']}" if "levels" in m else "-"
                 print(f"{topo:>8} {model.n_beams:>6} {nf:>8} {solver:>7} {lb:>14} {m['iteration_compile_s']:9.2f} "
-                      f"{1e3 * m['iteration_s']:12.3f} {1e6 * m['elements_s'] / model.n_beams:14.2f}", flush=True)
+                      f"{1e3 * m['iteration_s']:12.3f} {1e6 * m['elements_s'] / model.n_beams:14.2f}"
+                      f" {1e6 * m['elements_jacfwd_s'] / model.n_beams:12.2f}", flush=True)
     slopes = {}
     for topo in ("chain", "tree"):
         r = [x for x in rows if x["topology"] == topo and x["solver"] == "banded" and x["N"] >= 100]
@@ -147,9 +153,12 @@ def main():
                 ax[0].loglog([x["N"] for x in r], [1e3 * x["iteration_s"] for x in r], ls, marker=mk,
                              label=f"{topo}, {solver}")
         r = [x for x in rows if x["topology"] == topo and x["solver"] == "banded"]
-        ax[1].semilogx([x["N"] for x in r], [1e6 * x["elements_s"] / x["N"] for x in r], marker=mk, label=topo)
+        ax[1].semilogx([x["N"] for x in r], [1e6 * x["elements_s"] / x["N"] for x in r], marker=mk,
+                       label=f"{topo}, closed form")
+        ax[1].semilogx([x["N"] for x in r], [1e6 * x["elements_jacfwd_s"] / x["N"] for x in r], "--", marker=mk,
+                       label=f"{topo}, jacfwd")
     ax[0].set(xlabel="elements N", ylabel="one Newton iteration [ms]", title="assembly + Jacobian + solve")
-    ax[1].set(xlabel="elements N", ylabel="[us per element]", title="element residual + jacfwd Jacobian")
+    ax[1].set(xlabel="elements N", ylabel="[us per element]", title="element residual + Jacobian")
     for a in ax:
         a.grid(alpha=0.3, which="both")
         a.legend(fontsize=8)

@@ -5,7 +5,8 @@ global unknown vector (static, numpy), a kernel (a pure function of one element'
 unknowns ``z[idx[e]]`` and data, returning its local residual), and the data stacked over
 the n elements of that kind.  Kinds absent from a model contribute no term and therefore
 no code to the compiled function.  Element Jacobians are ``jax.jacfwd`` of the kernels,
-vmapped; nothing is differentiated at the level of the assembled residual.
+vmapped, or a kernel's closed form where it has one (the elastic beam); nothing is
+differentiated at the level of the assembled residual.
 
 Unknown vector ``z``: per node ``(u, g)`` (6 N entries: displacement, incremental
 rotation parameters), then the Lagrange multipliers of the joints.  The residual of a node
@@ -31,6 +32,7 @@ class Term(NamedTuple):
     idx: np.ndarray  # (n, k) indices into the unknown vector, static
     kernel: Callable  # (z_loc (k,), data) -> (r_loc (k,), aux)
     data: Any  # pytree, leading axis n
+    jacobian: Callable | None = None  # (z_loc, data) -> (J_loc (k, k), r_loc, aux); None: jacfwd
 
 
 def node_dofs(conn):
@@ -39,8 +41,9 @@ def node_dofs(conn):
     return (conn[:, :, None] * 6 + np.arange(6)).reshape(conn.shape[0], -1)
 
 
-def node_term(conn, kernel, data, with_aux=False):
-    """A term whose kernel acts on ``q`` (k, 6) of its k nodes and returns (k, 6)."""
+def node_term(conn, kernel, data, with_aux=False, jacobian=None):
+    """A term whose kernel acts on ``q`` (k, 6) of its k nodes and returns (k, 6);
+    ``jacobian`` (optional, with aux) returns ``(J (k, 6, k, 6), r (k, 6), aux)``."""
     k = np.asarray(conn).shape[1]
 
     def flat(z, d):
@@ -48,7 +51,11 @@ def node_term(conn, kernel, data, with_aux=False):
         out, aux = out if with_aux else (out, None)
         return out.reshape(-1), aux
 
-    return Term(node_dofs(conn), flat, data)
+    def flat_jacobian(z, d):
+        J, out, aux = jacobian(z.reshape(k, 6), d)
+        return J.reshape(6 * k, 6 * k), out.reshape(-1), aux
+
+    return Term(node_dofs(conn), flat, data, None if jacobian is None else flat_jacobian)
 
 
 def beam_geometry(params: Params, beam_nodes):
@@ -74,7 +81,8 @@ def beam_data(model: Model, params: Params, state: State, prestress=None, dN=Non
 
 
 def beam_term(model: Model, params: Params, state: State, prestress=None) -> Term:
-    return node_term(model.beam_nodes, beam3.residual, beam_data(model, params, state, prestress), with_aux=True)
+    return node_term(model.beam_nodes, beam3.residual, beam_data(model, params, state, prestress), with_aux=True,
+                     jacobian=beam3.residual_jacobian)
 
 
 def load_terms(model: Model, params: Params, state: State, lp: LoadParams, scale=1.0, weights=None):
@@ -137,7 +145,10 @@ def residual_and_jacobian(terms, z, plan=None):
             out, aux = kernel(zl, d)
             return out, (out, aux)
 
-        Je, (out, aux) = jax.vmap(jax.jacfwd(f, has_aux=True))(z[t.idx], t.data)
+        if t.jacobian is not None:  # closed form
+            Je, out, aux = jax.vmap(t.jacobian)(z[t.idx], t.data)
+        else:
+            Je, (out, aux) = jax.vmap(jax.jacfwd(f, has_aux=True))(z[t.idx], t.data)
         r = r.at[t.idx].add(out)
         if plan is None:
             J = J.at[t.idx[:, :, None], t.idx[:, None, :]].add(Je)

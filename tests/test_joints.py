@@ -228,7 +228,7 @@ def _joint_kinds():
                                                  ["none", "all", "axis", "universal"]):
         if rot == "none" and not any(lock):
             continue
-        for axis in range(3):
+        for axis in (range(3) if rot in ("axis", "universal") else [0]):  # the axis matters only there
             for drive in (["", "angle", "velocity"] if rot == "axis" else [""]):
                 yield JointKind(grounded, lock, rot, axis, drive, "sine" if drive else "")
 

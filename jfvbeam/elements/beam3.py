@@ -208,3 +208,61 @@ def viscoelastic_residual(q, q_dot, d: BeamData, E):
 def strain_energy(psi, D, ds_dxi):
     """Two-point Gauss estimate of the strain energy of one element (J)."""
     return 0.5 * jnp.sum(jnp.einsum("ja,jab,jb->j", psi, D, psi) * ds_dxi)
+
+
+_E_U = np.hstack([np.eye(3), np.zeros((3, 3))])  # (3, 6): picks u from a node's (u, g)
+_E_G = np.hstack([np.zeros((3, 3)), np.eye(3)])  # picks g
+_U_SEL = np.einsum("ik,ab->iakb", np.eye(3), _E_U)  # (3, 3, 3, 6): node i's du
+
+
+@beam_scope
+def residual_jacobian(q, d: BeamData):
+    """:func:`residual` and its Jacobian with respect to ``q`` in closed form:
+    ``(J (3, 6, 3, 6), r (3, 6), sections)``, ``J[i, :, k, :] = d r_i / d q_k``.
+
+    Variations, with ``dphi = G(g) dg`` the spatial rotation of a frame of parameters
+    ``g`` (``dR = [dphi]x R``): a reference point moves by ``du - [R f]x G dg``; at an
+    evaluation point ``d eps~ = R^T ([p']x dphi + dp')``, ``d kap~ = R^T ([G g']x dphi +
+    H(g, g') dg + G dg')``, ``d theta~ = D d psi~``, ``d t = -[t]x dphi + R d t~`` (and
+    the same for ``m``); the arms ``p_J - x_i`` vary by ``dp_J - du_i``.  Checked against
+    ``jax.jacfwd`` of :func:`residual` (tests/test_beam_jacobian.py).  Costs a fraction of
+    the 18 forward-mode tangents.
+    """
+    from ..rotations import H_from_g, skew
+
+    s = sections(q, d)
+    r = nodal_forces(q, d, s)
+    u, g = q[:, :3], q[:, 3:]
+    f_ref = jnp.einsum("kij,kj->ki", d.R_ref, d.offset)
+    a = f_ref + jnp.einsum("kij,kj->ki", rotation_delta_from_g(g), f_ref)  # current offsets R f
+    Jp = jnp.concatenate([jnp.broadcast_to(jnp.eye(3), (3, 3, 3)), -skew(a) @ G_from_g(g)], -1)  # (3, 3, 6)
+    dp_s = jnp.einsum("ji,iab->jaib", d.dN, Jp)  # (2, 3, 3, 6): d p' at the evaluation points
+    dpos = jnp.einsum("ji,iab->jaib", N_EVAL, Jp)  # d p
+    Sg = jnp.einsum("ji,ab->jaib", N_EVAL, _E_G)  # d g_s
+    Sg_s = jnp.einsum("ji,ab->jaib", d.dN, _E_G)  # d g_s'
+    g_s, g_s_prime = N_EVAL @ g, d.dN @ g
+    G_s = G_from_g(g_s)
+    p_s = d.dN @ (d.x_ref + f_ref) + d.dN @ (u + a - f_ref)  # current p'
+    v = jnp.einsum("jik,jk->ji", G_s, g_s_prime)  # G g'
+    Phi = jnp.einsum("...ab,...bic->...aic", G_s, Sg)  # d phi at the evaluation points
+    Rt = jnp.swapaxes(s.R, -1, -2)
+    d_eps = jnp.einsum("...ab,...bic->...aic", Rt, jnp.einsum("...ab,...bic->...aic", skew(p_s), Phi) + dp_s)
+    d_kap = jnp.einsum("...ab,...bic->...aic", Rt, jnp.einsum("...ab,...bic->...aic", skew(v), Phi)
+                       + jnp.einsum("...ab,...bic->...aic", H_from_g(g_s, g_s_prime), Sg)
+                       + jnp.einsum("...ab,...bic->...aic", G_s, Sg_s))
+    d_th = jnp.einsum("...ab,...bic->...aic", d.D, jnp.concatenate([d_eps, d_kap], 1))  # (2, 6, 3, 6)
+    t, m = s.theta[:, :3], s.theta[:, 3:]
+    dt = -jnp.einsum("...ab,...bic->...aic", skew(t), Phi) + jnp.einsum("...ab,...bic->...aic", s.R, d_th[:, :3])
+    dm = -jnp.einsum("...ab,...bic->...aic", skew(m), Phi) + jnp.einsum("...ab,...bic->...aic", s.R, d_th[:, 3:])
+    x = d.x_ref + u
+
+    def moment_of(jp, node):  # d[(p_J - x_node) x t_J]
+        arm = s.position[jp] - x[node]
+        return (jnp.einsum("...ab,...bic->...aic", skew(arm), dt[jp])
+                - jnp.einsum("...ab,...bic->...aic", skew(t[jp]), dpos[jp] - _U_SEL[node]))
+
+    dF = jnp.stack([dt[0], dt[1] - dt[0], -dt[1]])
+    dM = jnp.stack([dm[0] + moment_of(0, 0),
+                    dm[1] - dm[0] + moment_of(1, 1) - moment_of(0, 1),
+                    -dm[1] - moment_of(1, 2)])
+    return jnp.concatenate([dF, dM], 1), r, s
