@@ -193,16 +193,15 @@ def _joint_accel_kernel(kind, t0):
     return kernel
 
 
-def _local_error(q, q_pred, L):
+def _local_error(q, q_pred, w):
     """Local error estimate of a step: the difference between the converged node increments
     ``q`` and the Taylor predictor's, relative to the increments, both in the 2-norm over
-    the nodes (positions divided by the model size ``L``, rotation parameters as they
-    are).  Both are accurate to O(h^2), so the difference is the step's O(h^3) local error
+    the nodes, weighted by the unknowns' scaling ``w`` (positions divided by the model
+    size, rotation parameters as they are).  Both are accurate to O(h^2), so the difference is the step's O(h^3) local error
     up to a constant (the predictor-corrector estimate of multistep codes).  The 2-norm,
     not the largest component: a few stiff dofs that no step resolves (their predictor
     error does not fall with h) would otherwise stop the run with ERROR_TOO_LARGE (on the
     windmill, 10 of 30 large-step runs with the largest component, 5 with the 2-norm)."""
-    w = jnp.tile(jnp.array([1.0 / L] * 3 + [1.0] * 3), q.shape[0] // 6)
     return jnp.sqrt(jnp.sum((w * (q - q_pred)) ** 2)) / jnp.maximum(jnp.sqrt(jnp.sum((w * q) ** 2)), 1e-14)
 
 
@@ -448,6 +447,7 @@ def _build_run(model: Model, kind: str, opts: NewtonOptions, save_every: int, n_
         return res.q, (res.status, res.iterations, res.residual_norm)
 
     solve_step = implicit_root(_residual, _jacobian, _solve, free, plan)
+    error_weights = dof_weights(N, 1.0, L)[1][: 6 * N]  # Newton's unknown scaling (x / L, g)
 
     def step(params, carry: _Carry, h, rho, t_stop, tol):
         """Advance by at most ``h`` (cut on failure) until ``t_stop``."""
@@ -474,7 +474,7 @@ def _build_run(model: Model, kind: str, opts: NewtonOptions, save_every: int, n_
             res = NewtonResult(zq, r_iters, r_status, r_norm, jnp.zeros(()))
             ok = res.status == Status.SUCCESS
             if error_control:
-                err = _local_error(res.q[: 6 * N], z0[: 6 * N], L)
+                err = _local_error(res.q[: 6 * N], z0[: 6 * N], error_weights)
                 accurate = err <= tol
                 res = res._replace(status=jnp.where(ok & ~accurate, Status.ERROR_TOO_LARGE, res.status))
                 ok = ok & accurate

@@ -34,7 +34,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from ..rotations import G_from_g, rotation_delta_from_g
+from ..rotations import G_from_g, H_from_g, rotation_delta_from_g, skew
 
 _ACTIVE = threading.local()
 
@@ -215,6 +215,11 @@ _E_G = np.hstack([np.zeros((3, 3)), np.eye(3)])  # picks g
 _U_SEL = np.einsum("ik,ab->iakb", np.eye(3), _E_U)  # (3, 3, 3, 6): node i's du
 
 
+def _apply(A, X):
+    """``A (..., a, b)`` applied to the derivative blocks ``X (..., b, node, 6)``."""
+    return jnp.einsum("...ab,...bic->...aic", A, X)
+
+
 @beam_scope
 def residual_jacobian(q, d: BeamData):
     """:func:`residual` and its Jacobian with respect to ``q`` in closed form:
@@ -228,8 +233,6 @@ def residual_jacobian(q, d: BeamData):
     ``jax.jacfwd`` of :func:`residual` (tests/test_beam_jacobian.py).  Costs a fraction of
     the 18 forward-mode tangents.
     """
-    from ..rotations import H_from_g, skew
-
     s = sections(q, d)
     r = nodal_forces(q, d, s)
     u, g = q[:, :3], q[:, 3:]
@@ -242,24 +245,21 @@ def residual_jacobian(q, d: BeamData):
     Sg_s = jnp.einsum("ji,ab->jaib", d.dN, _E_G)  # d g_s'
     g_s, g_s_prime = N_EVAL @ g, d.dN @ g
     G_s = G_from_g(g_s)
-    p_s = d.dN @ (d.x_ref + f_ref) + d.dN @ (u + a - f_ref)  # current p'
+    p_s = d.dN @ (d.x_ref + u + a)  # current p'
     v = jnp.einsum("jik,jk->ji", G_s, g_s_prime)  # G g'
-    Phi = jnp.einsum("...ab,...bic->...aic", G_s, Sg)  # d phi at the evaluation points
+    Phi = _apply(G_s, Sg)  # d phi at the evaluation points
     Rt = jnp.swapaxes(s.R, -1, -2)
-    d_eps = jnp.einsum("...ab,...bic->...aic", Rt, jnp.einsum("...ab,...bic->...aic", skew(p_s), Phi) + dp_s)
-    d_kap = jnp.einsum("...ab,...bic->...aic", Rt, jnp.einsum("...ab,...bic->...aic", skew(v), Phi)
-                       + jnp.einsum("...ab,...bic->...aic", H_from_g(g_s, g_s_prime), Sg)
-                       + jnp.einsum("...ab,...bic->...aic", G_s, Sg_s))
-    d_th = jnp.einsum("...ab,...bic->...aic", d.D, jnp.concatenate([d_eps, d_kap], 1))  # (2, 6, 3, 6)
+    d_eps = _apply(Rt, _apply(skew(p_s), Phi) + dp_s)
+    d_kap = _apply(Rt, _apply(skew(v), Phi) + _apply(H_from_g(g_s, g_s_prime), Sg) + _apply(G_s, Sg_s))
+    d_th = _apply(d.D, jnp.concatenate([d_eps, d_kap], 1))  # (2, 6, 3, 6)
     t, m = s.theta[:, :3], s.theta[:, 3:]
-    dt = -jnp.einsum("...ab,...bic->...aic", skew(t), Phi) + jnp.einsum("...ab,...bic->...aic", s.R, d_th[:, :3])
-    dm = -jnp.einsum("...ab,...bic->...aic", skew(m), Phi) + jnp.einsum("...ab,...bic->...aic", s.R, d_th[:, 3:])
+    dt = -_apply(skew(t), Phi) + _apply(s.R, d_th[:, :3])
+    dm = -_apply(skew(m), Phi) + _apply(s.R, d_th[:, 3:])
     x = d.x_ref + u
 
     def moment_of(jp, node):  # d[(p_J - x_node) x t_J]
         arm = s.position[jp] - x[node]
-        return (jnp.einsum("...ab,...bic->...aic", skew(arm), dt[jp])
-                - jnp.einsum("...ab,...bic->...aic", skew(t[jp]), dpos[jp] - _U_SEL[node]))
+        return _apply(skew(arm), dt[jp]) - _apply(skew(t[jp]), dpos[jp] - _U_SEL[node])
 
     dF = jnp.stack([dt[0], dt[1] - dt[0], -dt[1]])
     dM = jnp.stack([dm[0] + moment_of(0, 0),

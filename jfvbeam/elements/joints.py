@@ -95,6 +95,11 @@ def _sides(kind: JointKind, xa, Ra, xb, Rb, d: JointData, theta):
     return Pa, Fa, Pb, Fb, xb
 
 
+def _locked(kind: JointKind):
+    """Indices of the locked relative displacement components (side b's frame)."""
+    return np.array([c for c in range(3) if kind.pos_lock[c]], int)
+
+
 def _axis_pairs(kind: JointKind):
     """Column pairs ``(a, b)`` of the dot-product equations ``Fa[:, a] . Fb[:, b] = 0``."""
     k = kind.axis
@@ -109,7 +114,7 @@ def _axis_pairs(kind: JointKind):
 def _equations(kind: JointKind, Pa, Fa, Pb, Fb):
     # whole-array operations rather than scalar picks: fewer operations to compile
     parts = []
-    lock = np.array([c for c in range(3) if kind.pos_lock[c]], int)
+    lock = _locked(kind)
     if lock.size:
         rel = Fb.T @ (Pa - Pb)
         parts.append(rel if lock.size == 3 else rel[lock])
@@ -127,7 +132,7 @@ def _rows(kind: JointKind, xa, Pa, Fa, xb, Pb, Fb):
     axial vector of ``C = F_b^T F_a``, whose rate is ``1/2 (tr C I - C) F_b^T (w_a - w_b)``;
     a dot product ``u . w`` whose rate is ``(u x w) . (w_a - w_b)``)."""
     parts = []
-    lock = np.array([c for c in range(3) if kind.pos_lock[c]], int)
+    lock = _locked(kind)
     if lock.size:
         N = Fb[:, lock].T
         ra, rb, dist = Pa - xa, Pb - xb, Pa - Pb
