@@ -33,7 +33,7 @@ from scipy.sparse.csgraph import breadth_first_order, connected_components
 
 __all__ = ["BandedPlan", "plan", "choose", "assemble", "factor", "solve"]
 
-AUTO_MIN_UNKNOWNS = 240  # "auto": the banded path from this many free unknowns (benchmarks/bench_scaling.py)
+AUTO_MIN_UNKNOWNS = 120  # "auto": the banded path from this many free unknowns (benchmarks/bench_scaling.py)
 
 
 class BandedPlan(NamedTuple):
