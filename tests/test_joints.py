@@ -258,3 +258,60 @@ def test_closed_form_constraint_rows_equal_autodiff_of_the_constraint():
         assert B.shape == (kind.n_equations, 6 * kind.n_nodes), kind
         np.testing.assert_allclose(phi, moved(z0), rtol=0, atol=1e-15, err_msg=str(kind))
         np.testing.assert_allclose(B, jax.jacfwd(moved)(z0), rtol=0, atol=4e-15, err_msg=str(kind))
+
+
+def test_acceleration_level_joint_rows_equal_autodiff_of_the_constraint_path():
+    """The consistent start's joint rows (``B^T lambda`` and ``Phi'' = B a + Phi''|_(a=0)``,
+    Jacobian ``[[0, B^T], [B, 0]]`` in closed form) against the second time derivative,
+    by nested forward-mode differentiation, of the constraint along the motion
+    ``x_ref + v s + a s^2/2``, ``R(w s + wd s^2/2) R_ref``, and its ``jax.jacfwd``; the
+    drive kinds (time-dependent constraints) and a sample of the others (each kind traces
+    anew: the sample keeps the test short)."""
+    import jax
+    import jax.numpy as jnp
+
+    from jfvbeam.analyses.dynamic import _joint_accel_kernel
+    from jfvbeam.elements import joints
+    from jfvbeam.rotations import rotation_delta_from_g, rotation_from_g
+
+    rng = np.random.default_rng(11)
+    rot = lambda: np.asarray(rotation_from_g(rng.normal(size=3)))
+    kinds = list(_joint_kinds())
+    drives = [k for k in kinds if k.drive and k.axis == 2]  # both drives, grounded or not
+    kinds = drives + [k for k in kinds if not k.drive][::19]
+    for kind in kinds:
+        nn, t0 = kind.n_nodes, 0.3
+        d = joints.JointData(rng.normal(size=3), rot(), rng.normal(size=3), rot(), jnp.asarray([0.4, 3.0, 0.2, 0.0]))
+        x_ref, R_ref = rng.normal(size=(2, 3)), np.stack([rot(), rot()])
+        v, w = rng.normal(size=(2, 3)), rng.normal(size=(2, 3))
+        if kind.grounded:  # the second side is the ground: it is node a's copy, as in the model
+            x_ref[1], R_ref[1], v[1], w[1] = x_ref[0], R_ref[0], v[0], w[0]
+        data = (x_ref, R_ref, d, v, w)
+
+        def reference(z):
+            acc, lam = z[: 6 * nn], z[6 * nn:]
+            a = jnp.concatenate([acc, acc if kind.grounded else jnp.zeros(0)]).reshape(2, 6)
+
+            def phi(s):
+                x = x_ref + v * s + 0.5 * a[:, :3] * s * s
+                R = R_ref + jax.vmap(rotation_delta_from_g)(w * s + 0.5 * a[:, 3:] * s * s) @ R_ref
+                return joints.constraint(kind, x[0], R[0], x[1], R[1], d, t0 + s)
+
+            d1 = lambda s: jax.jvp(phi, (s,), (jnp.ones(()),))[1]  # noqa: E731
+            phidd = jax.jvp(d1, (jnp.zeros(()),), (jnp.ones(()),))[1]
+            B = jax.jacfwd(lambda q: phi_at(q))(jnp.zeros(6 * nn))
+            return jnp.concatenate([B.T @ lam, phidd])
+
+        def phi_at(q):  # the constraint moved by q = (dx_a, g_a[, dx_b, g_b]) at t0
+            qa, qb = q[:6], (q[:6] if kind.grounded else q[6:12])
+            return joints.constraint(kind, x_ref[0] + qa[:3], R_ref[0] + rotation_delta_from_g(qa[3:]) @ R_ref[0],
+                                     x_ref[1] + qb[:3], R_ref[1] + rotation_delta_from_g(qb[3:]) @ R_ref[1], d, t0)
+
+        kernel, jacobian = _joint_accel_kernel(kind, t0)
+        z = jnp.asarray(rng.normal(size=6 * nn + kind.n_equations))
+        J, r, _ = jax.jit(jacobian)(z, data)
+        r_ref, J_ref = jax.jit(lambda zz: (reference(zz), jax.jacfwd(reference)(zz)))(z)
+        scale = 1.0 + np.max(np.abs(r_ref))
+        np.testing.assert_allclose(r, r_ref, rtol=0, atol=2e-14 * scale, err_msg=str(kind))
+        np.testing.assert_allclose(jax.jit(kernel)(z, data)[0], r, rtol=0, atol=1e-15 * scale, err_msg=str(kind))
+        np.testing.assert_allclose(J, J_ref, rtol=0, atol=2e-14 * scale, err_msg=str(kind))

@@ -165,32 +165,47 @@ def _joint_terms(ctx: _Ctx, model: Model, params: Params, st: State, hist):
             kernel = joints.make_kernel(kind, ctx.t)
             terms.append(assembly.Term(idx, kernel, (x_ref, R_ref, d)))
         else:
-            terms.append(assembly.Term(idx, _joint_accel_kernel(kind, ctx.t),
-                                       (x_ref, R_ref, d, hist.v[ref_nodes], hist.w[ref_nodes])))
+            kernel, jacobian = _joint_accel_kernel(kind, ctx.t)
+            terms.append(assembly.Term(idx, kernel, (x_ref, R_ref, d, hist.v[ref_nodes], hist.w[ref_nodes]),
+                                       jacobian))
     return terms
 
 
 def _joint_accel_kernel(kind, t0):
-    """Joint rows at t0: forces ``B^T lambda`` and the acceleration-level constraint."""
+    """Joint rows at t0, linear in ``z = [accelerations, lambda]``: forces ``B^T lambda``
+    and the acceleration-level constraint ``Phi'' = B a + Phi''|_(a=0)``.  Returns
+    ``(kernel, jacobian)`` for an :class:`~jfvbeam.assembly.Term`: the Jacobian is
+    ``[[0, B^T], [B, 0]]`` with ``B`` the constraint rows at the reference (where the
+    rotation parameters' rate is the spatial one, ``G(0) = I``); only the velocity terms
+    ``Phi''|_(a=0)`` (second derivative along ``x_ref + v s``, ``w s``, and the drive's
+    time) come out of automatic differentiation."""
     nn = kind.n_nodes
-    base = joints.make_kernel(kind, t0)
 
-    def kernel(z, data):
+    def parts(z, data):
         x_ref, R_ref, d, v, w = data
         acc, lam = z[: 6 * nn], z[6 * nn :]
-        forces = base(jnp.concatenate([jnp.zeros(6 * nn), lam]), (x_ref, R_ref, d))[0][: 6 * nn]
-        a = jnp.concatenate([acc, jnp.zeros(12 - 6 * nn)]).reshape(2, 6)
+        B = joints.constraint_and_rows(kind, x_ref[0], R_ref[0], x_ref[1], R_ref[1], d, t0)[1]
 
         def phi(s):
-            x = x_ref + v * s + 0.5 * a[:, :3] * s * s
-            R = R_ref + jax.vmap(rotation_delta_from_g)(w * s + 0.5 * a[:, 3:] * s * s) @ R_ref
+            x = x_ref + v * s
+            R = R_ref + jax.vmap(rotation_delta_from_g)(w * s) @ R_ref
             return joints.constraint(kind, x[0], R[0], x[1], R[1], d, t0 + s)
 
-        d1 = lambda s: jax.jvp(phi, (s,), (jnp.ones(()),))[1]
-        phidd = jax.jvp(d1, (jnp.zeros(()),), (jnp.ones(()),))[1]
-        return jnp.concatenate([forces, phidd]), None
+        d1 = lambda s: jax.jvp(phi, (s,), (jnp.ones(()),))[1]  # noqa: E731
+        phidd0 = jax.jvp(d1, (jnp.zeros(()),), (jnp.ones(()),))[1]
+        r = jnp.concatenate([B.T @ lam, B @ acc + phidd0])
+        k = r.shape[0]
+        J = jnp.zeros((k, k)).at[: 6 * nn, 6 * nn :].set(B.T).at[6 * nn :, : 6 * nn].set(B)
+        return J, r
 
-    return kernel
+    def kernel(z, data):
+        return parts(z, data)[1], None
+
+    def jacobian(z, data):
+        J, r = parts(z, data)
+        return J, r, None
+
+    return kernel, jacobian
 
 
 def _local_error(q, q_pred, w):
