@@ -1,4 +1,5 @@
-"""Process-wide JAX settings: float64, the persistent compilation cache, fast compiles.
+"""Process-wide JAX settings: float64, the persistent compilation cache, fast compiles;
+per-program XLA options of the library's large programs (:func:`jit`).
 
 Set ``JFVBEAM_NO_CACHE=1`` to leave the compilation cache off, or ``JFVBEAM_CACHE_DIR``
 to move it (default ``~/.cache/jfvbeam/jax``).
@@ -8,8 +9,16 @@ the process) to compile with XLA's backend optimisation level 0 and without the 
 fusion emitters: on the 2-core development machine the windmill compiles in 8 s instead
 of 18 s and its steps run 1.6 times slower.  Worth it for exploration and tests (short
 runs, many models), not for long simulations or benchmarks.  The test suite turns it on.
+
+The library's large programs (the time loop and its consistent start, static solves,
+linearisations) are compiled on CPU without XLA's fusion emitters, as a per-program
+option (:func:`jit`; the rest of the process is untouched): on the 2-core development
+machine the windmill loop compiles in 8.0 s instead of 11.8 s, the P5 / P6 programs in
+9-11 s instead of 12-16 s, and the steps run as fast (0.17 against 0.21 s for the
+windmill's 1 s).  ``JFVBEAM_FUSION_EMITTERS=1`` keeps XLA's default.
 """
 
+import functools
 import os
 
 FAST_COMPILE_FLAGS = ("--xla_backend_optimization_level=0", "--xla_cpu_use_fusion_emitters=false")
@@ -22,6 +31,27 @@ if os.environ.get("JFVBEAM_FAST_COMPILE", "0") not in ("", "0"):
 import jax  # noqa: E402
 
 jax.config.update("jax_enable_x64", True)
+
+
+@functools.lru_cache(maxsize=None)
+def compiler_options():
+    """XLA options of the library's large programs: ``{"xla_cpu_use_fusion_emitters":
+    False}`` on CPU where this jaxlib knows the option (tried once, on first use), else
+    none."""
+    if os.environ.get("JFVBEAM_FUSION_EMITTERS", "0") not in ("", "0") or jax.default_backend() != "cpu":
+        return {}
+    opts = {"xla_cpu_use_fusion_emitters": False}
+    try:
+        jax.jit(lambda x: x + 1.0, compiler_options=opts)(0.0)
+    except Exception:  # an older or newer jaxlib without the option
+        return {}
+    return opts
+
+
+def jit(fn, **kwargs):
+    """``jax.jit`` with :func:`compiler_options`."""
+    opts = compiler_options()
+    return jax.jit(fn, compiler_options=opts, **kwargs) if opts else jax.jit(fn, **kwargs)
 
 if not os.environ.get("JFVBEAM_NO_CACHE"):
     _dir = os.environ.get("JFVBEAM_CACHE_DIR", os.path.join(os.path.expanduser("~"), ".cache", "jfvbeam", "jax"))

@@ -45,3 +45,25 @@ def test_restart_refuses_other_settings(pendulum):
         jf.simulate(model, params, 0.02, 2e-3, restart=half.restart)
     with pytest.raises(ValueError, match="must be later"):
         jf.simulate(model, params, 0.01, 1e-3, restart=half.restart)
+
+
+def test_run_lengths_in_one_output_bucket_share_the_compiled_loop(pendulum):
+    """``simulate`` compiles its loop for a bucket of output counts with the number of
+    steps traced: a shorter run in the same bucket (here 0.17 s and 0.2 s, 34 and 40
+    outputs, bucket 40) reuses the program and equals the longer run's first outputs bit
+    for bit, and a run ending mid-interval (0.199 s) ends on its own time."""
+    from jfvbeam.analyses.dynamic import output_bucket
+
+    model, params = pendulum
+    dt = 1e-3
+    assert output_bucket(34) == output_bucket(40) == 40
+    full = jf.simulate(model, params, 0.2, dt, save_every=5)
+    n_loops = sum(1 for k in model._cache if isinstance(k, tuple) and k[0] == "dynamic")
+    short = jf.simulate(model, params, 0.17, dt, save_every=5)
+    assert sum(1 for k in model._cache if isinstance(k, tuple) and k[0] == "dynamic") == n_loops
+    assert len(short.time) == 35 and short.time[-1] == pytest.approx(0.17, abs=1e-12)
+    for name in ("time", "position", "rotation", "velocity", "section_force", "reactions", "iterations"):
+        np.testing.assert_array_equal(getattr(short, name), getattr(full, name)[:35], err_msg=name)
+    odd = jf.simulate(model, params, 0.199, dt, save_every=5)
+    assert len(odd.time) == 41 and odd.time[-1] == pytest.approx(0.199, abs=1e-12)
+    np.testing.assert_array_equal(odd.position[:40], full.position[:40])

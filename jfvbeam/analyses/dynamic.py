@@ -25,7 +25,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from .. import assembly, banded, integrators, timefunctions
+from .. import _config, assembly, banded, integrators, timefunctions
 from ..elements import beam3, inertia, joints, loads
 from ..errors import SolverError, Status
 from ..implicit import implicit_root, least_squares
@@ -551,21 +551,24 @@ def _build_run(model: Model, kind: str, opts: NewtonOptions, save_every: int, n_
         return Outputs(carry.t, st.x, st.R, hist.v, hist.w, carry.theta, carry.theta_local, carry.reactions,
                        ke, se, pe, carry.violation, its)
 
-    def run(params, carry0: _Carry, h, rho, k0=0, tol=jnp.inf):
+    def run(params, carry0: _Carry, h, rho, k0=0, tol=jnp.inf, steps=n_steps):
         """``k0``: index of the step ``carry0`` ends (a restart); step ``j``'s target time is
-        always ``j h``, so a restarted run repeats the uninterrupted one bit for bit."""
+        always ``j h``, so a restarted run repeats the uninterrupted one bit for bit.
+        ``steps`` (traced, at most ``n_steps``): steps to take; output intervals past them
+        record the final state again (the caller drops them), so one program serves
+        every run length up to ``n_out`` outputs."""
         params = (params, derive(model, params))
 
         def chunk(carry, k):
             it0 = carry.iters
-            t_stop = (k0 + jnp.minimum((k + 1) * save_every, n_steps)) * h  # the last chunk may be short
+            t_stop = (k0 + jnp.minimum((k + 1) * save_every, steps)) * h  # the last chunk may be short
 
             def one(i, cr):
                 return step(params, cr, h, rho, jnp.minimum((k0 + k * save_every + i + 1) * h, t_stop), tol)
 
             carry = jax.lax.fori_loop(0, save_every, one, carry)
             if progress and not differentiable:
-                jax.debug.callback(_progress, k + 1, n_out, carry.t, carry.status)
+                jax.debug.callback(_progress, k + 1, (steps + save_every - 1) // save_every, carry.t, carry.status)
             return carry, record(params, carry, carry.iters - it0)
 
         carry, outs = jax.lax.scan(jax.checkpoint(chunk) if differentiable and checkpoint else chunk, carry0, jnp.arange(n_out))
@@ -813,6 +816,16 @@ class Restart:
         return cls(carry, int(data["_step"]), float(data["_dt"]), integ, float(data["_rho_inf"]))
 
 
+def output_bucket(n_out: int) -> int:
+    """The output count a time loop is compiled for: the smallest ``m 2^k`` (``m`` in 5..8)
+    not below ``n_out``, so runs of nearby lengths share one program and at most a fifth
+    of the outputs recorded are dropped."""
+    if n_out <= 8:
+        return max(int(n_out), 1)
+    k = int(n_out - 1).bit_length() - 3
+    return -(-int(n_out) // 2**k) * 2**k
+
+
 def _runner(model, integrator, newton_options, save_every, n_out, n_steps, max_cuts, progress, differentiable,
             checkpoint=True, error_control=False):
     """``(params, state0, h, rho) -> (final carry, Outputs)``: consistent start, then the loop."""
@@ -902,18 +915,20 @@ def simulate(model: Model, params: Params, t_end: float, dt: float, *, integrato
     if error_tol is not None and not (np.isfinite(error_tol) and error_tol > 0):
         raise ValueError(f"error_tol must be > 0 or None, got {error_tol}")
     control = error_tol is not None
-    key = ("dynamic", integrator, newton_options, int(save_every), n_out, n_steps, int(max_cuts), bool(progress),
-           control)
+    # the loop is compiled for a bucket of output counts (steps traced): a new run length
+    # in the same bucket reuses it
+    n_out_b = output_bucket(n_out)
+    key = ("dynamic", integrator, newton_options, int(save_every), n_out_b, int(max_cuts), bool(progress), control)
 
     # two programs: the consistent start (initial accelerations and multipliers), compiled
     # once per model and integrator whatever the run's length, and the stepping loop
     init = model.cached(("dynamic-initial", integrator),
-                        lambda mv: jax.jit(lambda p, s, h: _initial_carry(mv, integrator, p, s, h)))
+                        lambda mv: _config.jit(lambda p, s, h: _initial_carry(mv, integrator, p, s, h)))
 
     def build(mv):
-        go = _runner(mv, integrator, newton_options, int(save_every), n_out, n_steps, int(max_cuts), bool(progress),
-                     False, error_control=control)
-        return init, jax.jit(go.resume)
+        go = _runner(mv, integrator, newton_options, int(save_every), n_out_b, n_out_b * int(save_every),
+                     int(max_cuts), bool(progress), False, error_control=control)
+        return init, _config.jit(go.resume)
 
     fns = model.cached(key, build)
     if restart is None:
@@ -922,7 +937,9 @@ def simulate(model: Model, params: Params, t_end: float, dt: float, *, integrato
     else:
         carry0, k0 = restart.carry, restart.step
     tol = jnp.float64(error_tol if control else jnp.inf)
-    carry, outs = fns[1](params, carry0, jnp.float64(dt), jnp.float64(rho_inf), jnp.int32(k0), tol)
+    carry, outs = fns[1](params, carry0, jnp.float64(dt), jnp.float64(rho_inf), jnp.int32(k0), tol,
+                         jnp.int32(n_steps))
+    outs = jax.tree_util.tree_map(lambda a: a[: n_out + 1], outs)
     status = Status(int(carry.status))
     if status != Status.SUCCESS and raise_on_failure:
         raise SolverError(
