@@ -67,3 +67,12 @@ def test_run_lengths_in_one_output_bucket_share_the_compiled_loop(pendulum):
     odd = jf.simulate(model, params, 0.199, dt, save_every=5)
     assert len(odd.time) == 41 and odd.time[-1] == pytest.approx(0.199, abs=1e-12)
     np.testing.assert_array_equal(odd.position[:40], full.position[:40])
+
+
+def test_progress_bar_ends_at_the_run_length(pendulum, capsys):
+    """The progress bar counts the run's own output intervals (34 of a bucket of 40)."""
+    model, params = pendulum
+    jf.simulate(model, params, 0.17, 1e-3, save_every=5, progress=True)
+    err = capsys.readouterr().err
+    shown = [float(part.split("%")[0].split("]")[-1]) for part in err.split("\r") if "%" in part]
+    assert shown and shown[-1] == 100.0 and max(shown) == 100.0

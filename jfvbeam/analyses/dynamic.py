@@ -583,6 +583,8 @@ def _progress(k, n, t, status):
     import sys
 
     k, n = int(k), int(n)
+    if k > n:  # output intervals of the bucket past the run's end
+        return
     if k == n or k % max(1, n // 50) == 0:
         bar = "#" * int(40 * k / n)
         sys.stderr.write(f"\r[{bar:<40}] {100 * k / n:5.1f}%  t = {float(t):.4g} s")
