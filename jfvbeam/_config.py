@@ -7,8 +7,9 @@ to move it (default ``~/.cache/jfvbeam/jax``).
 Set ``JFVBEAM_FAST_COMPILE=1`` (in the environment, before the first JAX computation of
 the process) to compile with XLA's backend optimisation level 0 and without the CPU
 fusion emitters process-wide: on the 2-core development machine the windmill's first call
-takes 11 s instead of 16 s and its steps run 2 times slower.  Worth it for exploration and tests (short
-runs, many models), not for long simulations or benchmarks.  The test suite turns it on.
+takes 11 s instead of 16 s and its steps run 2 times slower.  Worth it for exploration and
+tests (short runs, many models), not for long simulations or benchmarks.  The test suite
+turns it on.
 
 The library's large programs (the time loop and its consistent start, static solves,
 linearisations) are compiled on CPU without XLA's fusion emitters, as a per-program
