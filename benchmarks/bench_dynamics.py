@@ -16,8 +16,8 @@ Timing conventions
 * Every (model, integrator, number of outputs, ``save_every``) compiles once: the first
   call of ``jf.simulate`` traces, compiles and runs.  *compile* = first call - median run.
   Other ``rho_inf`` values (and new but equal ``Params``) reuse the compiled code.
-  A new ``dt`` at a fixed ``t_end`` changes the number of steps, so it always compiles
-  again (see the README).
+  A new ``dt`` at a fixed ``t_end`` changes the number of outputs; it compiles again
+  unless the count stays in the same bucket (``dynamic.output_bucket``, see the README).
 * *run*: median wall time of repeated public ``jf.simulate`` calls (3 calls if one takes
   under 0.3 s, 2 under 1.5 s, else 1), including the conversion of the outputs to numpy.
   ``cpu`` is the process CPU time of the same calls (all threads).

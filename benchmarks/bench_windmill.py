@@ -13,7 +13,8 @@ Writes ``benchmarks/results/bench_windmill.json`` (``_quick`` with ``--quick``).
 * **time-step study** (the paper's "Assessment of the Integration"): the in-vacuo
   unstable case (30 rad/s) with dt = 0.002, 0.005, 0.01, 0.015, 0.02 s and rho_inf 0.6 and
   0.3: growth rate and whirl frequency of the dominant component over 0.3-2.5 s, and their
-  difference from dt = 0.002 s.  Every dt compiles again (the number of steps is static).
+  difference from dt = 0.002 s.  Every dt compiles again (its output count falls in another
+  bucket, `dynamic.output_bucket`).
 """
 
 from __future__ import annotations

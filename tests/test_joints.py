@@ -277,8 +277,9 @@ def test_acceleration_level_joint_rows_equal_autodiff_of_the_constraint_path():
     rng = np.random.default_rng(11)
     rot = lambda: np.asarray(rotation_from_g(rng.normal(size=3)))
     kinds = list(_joint_kinds())
-    drives = [k for k in kinds if k.drive and k.axis == 2]  # both drives, grounded or not
-    kinds = drives + [k for k in kinds if not k.drive][::19]
+    drives = [k for k in kinds if k.drive and k.axis == 2 and all(k.pos_lock)]  # both drives, grounded or not
+    welds = [next(k for k in kinds if k.rot == "all" and k.grounded == g) for g in (False, True)]
+    kinds = drives + welds + [k for k in kinds if not k.drive][::19]
     for kind in kinds:
         nn, t0 = kind.n_nodes, 0.3
         d = joints.JointData(rng.normal(size=3), rot(), rng.normal(size=3), rot(), jnp.asarray([0.4, 3.0, 0.2, 0.0]))
