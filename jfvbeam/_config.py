@@ -16,7 +16,8 @@ linearisations) are compiled on CPU without XLA's fusion emitters, as a per-prog
 option (:func:`jit`; the rest of the process is untouched): on the 2-core development
 machine the windmill loop compiles in 8.0 s instead of 11.8 s, the P5 / P6 programs in
 9-11 s instead of 12-16 s, and the steps run as fast (0.17 against 0.21 s for the
-windmill's 1 s).  ``JFVBEAM_FUSION_EMITTERS=1`` keeps XLA's default.
+windmill's 1 s).  ``JFVBEAM_FUSION_EMITTERS=1`` keeps XLA's default (unless
+``JFVBEAM_FAST_COMPILE`` turns the emitters off process-wide).
 """
 
 import functools

@@ -76,3 +76,28 @@ def test_progress_bar_ends_at_the_run_length(pendulum, capsys):
     err = capsys.readouterr().err
     shown = [float(part.split("%")[0].split("]")[-1]) for part in err.split("\r") if "%" in part]
     assert shown and shown[-1] == 100.0 and max(shown) == 100.0
+
+
+def test_trajectory_with_a_short_last_output_interval(pendulum):
+    """``trajectory`` with ``save_every`` not dividing the steps (12 steps, outputs every 5):
+    the last interval's surplus calls take no step, the run succeeds, its outputs are those
+    of ``simulate`` (which cuts the last interval short the same way) within the Newton
+    tolerance, and the derivative through the short interval is finite and equals central finite differences."""
+    import jax
+    import jax.numpy as jnp
+
+    model, params = pendulum
+    outs, status = jf.trajectory(model, params, 0.012, 1e-3, save_every=5)
+    assert int(status) == 0
+    np.testing.assert_allclose(np.asarray(outs.t), [0.0, 0.005, 0.010, 0.012], rtol=0, atol=1e-15)
+    sim = jf.simulate(model, params, 0.012, 1e-3, save_every=5)
+    np.testing.assert_allclose(np.asarray(outs.x), sim.position, rtol=0, atol=1e-9)
+
+    def tip_z(gz):  # forward mode: cheaper to compile than reverse mode, the same selection
+        o, _ = jf.trajectory(model, params._replace(gravity=jnp.array([0.0, 0.0, gz])), 0.012, 1e-3, save_every=5)
+        return o.x[:, -1, 2]
+
+    z, dz = jax.jvp(tip_z, (jnp.float64(-9.81),), (jnp.float64(1.0),))
+    assert np.all(np.isfinite(np.asarray(dz))) and abs(float(dz[-1])) > 0.0
+    fd = (tip_z(jnp.float64(-9.81 + 1e-3)) - tip_z(jnp.float64(-9.81 - 1e-3))) / 2e-3
+    np.testing.assert_allclose(np.asarray(dz), np.asarray(fd), rtol=1e-6, atol=1e-12)

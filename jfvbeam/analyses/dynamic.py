@@ -466,6 +466,11 @@ def _build_run(model: Model, kind: str, opts: NewtonOptions, save_every: int, n_
 
     def step(params, carry: _Carry, h, rho, t_stop, tol):
         """Advance by at most ``h`` (cut on failure) until ``t_stop``."""
+        if differentiable:  # a call past t_stop (a short last interval) takes a dummy full
+            # step, discarded below: a zero step would divide by zero, and its NaN would
+            # reach the gradients through the selection
+            active = t_stop - carry.t > 1e-6 * h
+            t_stop = jnp.where(active, t_stop, carry.t + h)
 
         def cond(s):
             cr, h_try = s
@@ -522,8 +527,8 @@ def _build_run(model: Model, kind: str, opts: NewtonOptions, save_every: int, n_
             return cr2, h_next
 
         if differentiable:  # one attempt; a failure stops the run with its status
-            carry, _ = body((carry, h))
-            return carry
+            new, _ = body((carry, h))
+            return jax.tree_util.tree_map(lambda a, b: jnp.where(active, a, b), new, carry)
         carry, _ = jax.lax.while_loop(cond, body, (carry, carry.h_next if error_control else h))
         return carry
 
@@ -941,7 +946,7 @@ def simulate(model: Model, params: Params, t_end: float, dt: float, *, integrato
     tol = jnp.float64(error_tol if control else jnp.inf)
     carry, outs = fns[1](params, carry0, jnp.float64(dt), jnp.float64(rho_inf), jnp.int32(k0), tol,
                          jnp.int32(n_steps))
-    outs = jax.tree_util.tree_map(lambda a: a[: n_out + 1], outs)
+    outs = jax.tree_util.tree_map(lambda a: np.asarray(a)[: n_out + 1], outs)
     status = Status(int(carry.status))
     if status != Status.SUCCESS and raise_on_failure:
         raise SolverError(
