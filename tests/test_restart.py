@@ -82,22 +82,25 @@ def test_trajectory_with_a_short_last_output_interval(pendulum):
     """``trajectory`` with ``save_every`` not dividing the steps (12 steps, outputs every 5):
     the last interval's surplus calls take no step, the run succeeds, its outputs are those
     of ``simulate`` (which cuts the last interval short the same way) within the Newton
-    tolerance, and the derivative through the short interval is finite and equals central finite differences."""
+    tolerance, and the derivative through the short interval is finite and equals central
+    finite differences.  One compiled program: the forward-mode derivative (with the run
+    as its primal output) serves every evaluation."""
     import jax
     import jax.numpy as jnp
 
     model, params = pendulum
-    outs, status = jf.trajectory(model, params, 0.012, 1e-3, save_every=5)
+
+    def tip_z(gz):
+        o, status = jf.trajectory(model, params._replace(gravity=jnp.array([0.0, 0.0, gz])), 0.012, 1e-3,
+                                  save_every=5)
+        return o.x[:, -1, 2], (o.t, o.x, status)
+
+    run = jax.jit(lambda gz: jax.jvp(tip_z, (gz,), (jnp.float64(1.0),), has_aux=True))
+    z, dz, (t, x, status) = run(jnp.float64(-9.81))
     assert int(status) == 0
-    np.testing.assert_allclose(np.asarray(outs.t), [0.0, 0.005, 0.010, 0.012], rtol=0, atol=1e-15)
+    np.testing.assert_allclose(np.asarray(t), [0.0, 0.005, 0.010, 0.012], rtol=0, atol=1e-15)
     sim = jf.simulate(model, params, 0.012, 1e-3, save_every=5)
-    np.testing.assert_allclose(np.asarray(outs.x), sim.position, rtol=0, atol=1e-9)
-
-    def tip_z(gz):  # forward mode: cheaper to compile than reverse mode, the same selection
-        o, _ = jf.trajectory(model, params._replace(gravity=jnp.array([0.0, 0.0, gz])), 0.012, 1e-3, save_every=5)
-        return o.x[:, -1, 2]
-
-    z, dz = jax.jvp(tip_z, (jnp.float64(-9.81),), (jnp.float64(1.0),))
+    np.testing.assert_allclose(np.asarray(x), sim.position, rtol=0, atol=1e-9)
     assert np.all(np.isfinite(np.asarray(dz))) and abs(float(dz[-1])) > 0.0
-    fd = (tip_z(jnp.float64(-9.81 + 1e-3)) - tip_z(jnp.float64(-9.81 - 1e-3))) / 2e-3
+    fd = (run(jnp.float64(-9.81 + 1e-3))[0] - run(jnp.float64(-9.81 - 1e-3))[0]) / 2e-3
     np.testing.assert_allclose(np.asarray(dz), np.asarray(fd), rtol=1e-6, atol=1e-12)
