@@ -23,9 +23,13 @@ import jax.numpy as jnp
 import numpy as np
 
 from . import banded
-from .elements import beam3, loads
+from .elements import beam3, beam3_batched, loads
 from .model import LoadParams, Model, Params
 from .state import State
+
+
+BATCHED_MIN_ELEMENTS = 64  # a term's element-last kernel from this many elements (benchmarks/probes/element_cost.py)
+BATCH_CHUNK = 256  # at most this many elements per call of an element-last kernel: intermediates stay in cache
 
 
 class Term(NamedTuple):
@@ -33,6 +37,7 @@ class Term(NamedTuple):
     kernel: Callable  # (z_loc (k,), data) -> (r_loc (k,), aux)
     data: Any  # pytree, leading axis n
     jacobian: Callable | None = None  # (z_loc, data) -> (J_loc (k, k), r_loc, aux); None: jacfwd
+    batched_jacobian: Callable | None = None  # (z_loc (n, k), data) -> (J (k, k, n), r (k, n)), element axis last
 
 
 def node_dofs(conn):
@@ -41,9 +46,11 @@ def node_dofs(conn):
     return (conn[:, :, None] * 6 + np.arange(6)).reshape(conn.shape[0], -1)
 
 
-def node_term(conn, kernel, data, with_aux=False, jacobian=None):
+def node_term(conn, kernel, data, with_aux=False, jacobian=None, batched_jacobian=None):
     """A term whose kernel acts on ``q`` (k, 6) of its k nodes and returns (k, 6);
-    ``jacobian`` (optional, with aux) returns ``(J (k, 6, k, 6), r (k, 6), aux)``."""
+    ``jacobian`` (optional, with aux) returns ``(J (k, 6, k, 6), r (k, 6), aux)``;
+    ``batched_jacobian`` (optional) maps ``q`` (n, k, 6) of n elements to ``(J (k, 6, k, 6, n),
+    r (k, 6, n))``."""
     k = np.asarray(conn).shape[1]
 
     def flat(z, d):
@@ -55,7 +62,12 @@ def node_term(conn, kernel, data, with_aux=False, jacobian=None):
         J, out, aux = jacobian(z.reshape(k, 6), d)
         return J.reshape(6 * k, 6 * k), out.reshape(-1), aux
 
-    return Term(node_dofs(conn), flat, data, None if jacobian is None else flat_jacobian)
+    def flat_batched(z, d):
+        J, out = batched_jacobian(z.reshape(-1, k, 6), d)
+        return J.reshape(6 * k, 6 * k, -1), out.reshape(6 * k, -1)
+
+    return Term(node_dofs(conn), flat, data, None if jacobian is None else flat_jacobian,
+                None if batched_jacobian is None else flat_batched)
 
 
 def beam_geometry(params: Params, beam_nodes):
@@ -80,9 +92,11 @@ def beam_data(model: Model, params: Params, state: State, prestress=None, dN=Non
     )
 
 
-def beam_term(model: Model, params: Params, state: State, prestress=None) -> Term:
-    return node_term(model.beam_nodes, beam3.residual, beam_data(model, params, state, prestress), with_aux=True,
-                     jacobian=beam3.residual_jacobian)
+def beam_term(model: Model, params: Params, state: State, prestress=None, data=None) -> Term:
+    """The elastic beams' term (closed-form Jacobians, per element and element-last)."""
+    d = beam_data(model, params, state, prestress) if data is None else data
+    return node_term(model.beam_nodes, beam3.residual, d, with_aux=True, jacobian=beam3.residual_jacobian,
+                     batched_jacobian=beam3_batched.residual_jacobian)
 
 
 def load_terms(model: Model, params: Params, state: State, lp: LoadParams, scale=1.0, weights=None):
@@ -131,6 +145,40 @@ def residual(terms, z):
     return r, auxs
 
 
+class ElementJacobians(NamedTuple):
+    """Element Jacobian entries in some order: ``values`` (m,) and the static positions
+    ``pos`` (m,) they have in the (E, k, k) layout of the term's ``idx`` (E, k); -1: padding."""
+
+    idx: np.ndarray
+    values: jnp.ndarray
+    pos: np.ndarray
+
+
+def _chunks(n):
+    """(number of chunks, chunk size) for n elements: chunks of at most BATCH_CHUNK."""
+    m = -(-n // BATCH_CHUNK)
+    return m, -(-n // m)
+
+
+def _batched_jacobian(t: Term, z):
+    """Residual (E, k) and :class:`ElementJacobians` of a term's element-last kernel, run
+    in ``lax.map`` chunks (the last one padded with copies of element 0, dropped)."""
+    n, k = t.idx.shape
+    m, c = _chunks(n)
+    sel = np.concatenate([np.arange(n), np.zeros(m * c - n, int)])
+    elem = np.concatenate([np.arange(n), np.full(m * c - n, -1)])
+    zl, data = z[t.idx[sel]], t.data if m * c == n else jax.tree.map(lambda a: a[sel], t.data)
+    if m == 1:
+        J, r = (a[None] for a in t.batched_jacobian(zl, data))
+    else:
+        split = lambda a: a.reshape((m, c) + a.shape[1:])
+        J, r = jax.lax.map(lambda a: t.batched_jacobian(*a), (split(zl), jax.tree.map(split, data)))
+    e = elem.reshape(m, 1, 1, c)  # J (m, k, k, c): entry (i, a, b, j) of element i c + j
+    pos = np.where(e >= 0, (e * k + np.arange(k)[:, None, None]) * k + np.arange(k)[:, None], -1)
+    r_full = jnp.swapaxes(r, 1, 2).reshape(m * c, k)[:n]
+    return r_full, ElementJacobians(t.idx, J.reshape(-1), pos.reshape(-1))
+
+
 def residual_and_jacobian(terms, z, plan=None):
     """Residual (n,), Jacobian and aux outputs of ``terms`` at ``z`` (n,).  The Jacobian is
     dense (n, n), or with a :class:`~jfvbeam.banded.BandedPlan` the bands (levels, 3,
@@ -145,15 +193,24 @@ def residual_and_jacobian(terms, z, plan=None):
             out, aux = kernel(zl, d)
             return out, (out, aux)
 
-        if t.jacobian is not None:  # closed form
-            Je, out, aux = jax.vmap(t.jacobian)(z[t.idx], t.data)
+        aux = None
+        if t.batched_jacobian is not None and t.idx.shape[0] >= BATCHED_MIN_ELEMENTS:  # element-last closed form
+            out, Je = _batched_jacobian(t, z)
         else:
-            Je, (out, aux) = jax.vmap(jax.jacfwd(f, has_aux=True))(z[t.idx], t.data)
+            if t.jacobian is not None:  # closed form
+                Je, out, aux = jax.vmap(t.jacobian)(z[t.idx], t.data)
+            else:
+                Je, (out, aux) = jax.vmap(jax.jacfwd(f, has_aux=True))(z[t.idx], t.data)
+            Je = ElementJacobians(t.idx, Je.reshape(-1), None)
         r = r.at[t.idx].add(out)
         if plan is None:
-            J = J.at[t.idx[:, :, None], t.idx[:, None, :]].add(Je)
+            pos = np.arange(Je.values.shape[0]) if Je.pos is None else Je.pos
+            k = t.idx.shape[1]
+            rows = np.where(pos >= 0, np.repeat(t.idx, k, axis=1).reshape(-1)[pos], n)
+            cols = np.where(pos >= 0, np.tile(t.idx, (1, k)).reshape(-1)[pos], n)
+            J = J.at[rows, cols].add(Je.values, mode="drop")
         else:
-            blocks.append((t.idx, Je))
+            blocks.append(Je)
         auxs.append(aux)
     if plan is not None:
         J = banded.assemble(plan, blocks)

@@ -165,19 +165,23 @@ def check_pattern(p: BandedPlan, idx: np.ndarray, what="term"):
 
 
 def assemble(p: BandedPlan, blocks):
-    """Bands (levels, 3, size, size) of the free-free Jacobian from ``blocks``: pairs
-    ``(idx (E, k) numpy, Je (E, k, k))`` of element Jacobians (unknowns not free dropped)."""
+    """Bands (levels, 3, size, size) of the free-free Jacobian from ``blocks``, each with
+    ``idx`` (E, k) numpy, ``values`` (m,) element Jacobian entries and ``pos`` (m,) their
+    positions in the (E, k, k) layout (None: that layout; -1: padding) (an
+    :class:`~jfvbeam.assembly.ElementJacobians`); unknowns not free are dropped."""
     nl, s = p.n_levels, p.size
     total = nl * 3 * s * s
     flat = jnp.zeros(total)
-    for idx, Je in blocks:
-        check_pattern(p, idx)
-        sl = jnp.asarray(p.slot[np.asarray(idx)])  # (E, k)
+    for blk in blocks:
+        check_pattern(p, blk.idx)
+        sl = p.slot[np.asarray(blk.idx)]  # (E, k)
         r, c = sl[:, :, None], sl[:, None, :]
         lr, lc = r // s, c // s
         f = ((lr * 3 + (lc - lr + 1)) * s + r % s) * s + c % s
-        f = jnp.where((r >= 0) & (c >= 0), f, total)
-        flat = flat.at[f.reshape(-1)].add(Je.reshape(-1), mode="drop")
+        f = np.where((r >= 0) & (c >= 0), f, total).reshape(-1)
+        if blk.pos is not None:
+            f = np.where(blk.pos >= 0, f[blk.pos], total)
+        flat = flat.at[f].add(blk.values, mode="drop")
     bands = flat.reshape(nl, 3, s, s)
     eye = jnp.asarray(p.pad, bands.dtype)[:, :, None] * jnp.eye(s)
     return bands.at[:, 1].add(eye)

@@ -38,3 +38,58 @@ def test_closed_form_jacobian_equals_forward_mode(q_scale):
         Jf = forward(q, d)
         np.testing.assert_allclose(r, beam3.residual(q, d)[0], rtol=0, atol=1e-13 * float(jnp.max(jnp.abs(r))))
         np.testing.assert_allclose(J, Jf, rtol=0, atol=1e-14 * float(jnp.max(jnp.abs(Jf))))
+
+
+def test_element_last_kernel_equals_forward_mode():
+    """beam3_batched.residual_jacobian (element axis last, structure of arrays) against
+    jax.jacfwd of beam3.residual, element by element, on 7 random elements."""
+    from jfvbeam.elements import beam3_batched
+
+    rng = np.random.default_rng(5)
+    ds = [_random_element(rng, 0.5) for _ in range(7)]
+    d = jax.tree.map(lambda *a: jnp.stack(a), *ds)
+    q = jnp.asarray(0.7 * rng.normal(size=(7, 3, 6)))
+    J, r = jax.jit(beam3_batched.residual_jacobian)(q, d)
+    forward = jax.jit(jax.vmap(jax.jacfwd(lambda q, d: beam3.residual(q, d)[0])))
+    Jf = jnp.moveaxis(forward(q, d), 0, -1)
+    rf = jnp.moveaxis(jax.vmap(lambda q, d: beam3.residual(q, d)[0])(q, d), 0, -1)
+    np.testing.assert_allclose(r, rf, rtol=0, atol=1e-13 * float(jnp.max(jnp.abs(rf))))
+    np.testing.assert_allclose(J, Jf, rtol=0, atol=1e-14 * float(jnp.max(jnp.abs(Jf))))
+
+
+@pytest.mark.parametrize("n_el", [64, 301])
+def test_assembled_jacobian_takes_the_element_last_path_in_chunks(n_el):
+    """A chain of n_el beams with a coupled law (>= BATCHED_MIN_ELEMENTS; 301: two lax.map
+    chunks of 151, the last one padded) assembles the same residual and Jacobian, dense and banded, as the per-element
+    jacfwd of the residual; with a perturbed state so the rotations are not trivial."""
+    import jfvbeam as jf
+    from jfvbeam import assembly, banded
+    from jfvbeam.analyses import static
+    from jfvbeam.state import initial_state
+
+    assert n_el >= assembly.BATCHED_MIN_ELEMENTS
+    b = jf.ModelBuilder()
+    sec = jf.Section.from_constants(2e7, 1e6, 1.2e6, 2e3, 3e3, 4e3, elastic_centre=(0.01, -0.02),
+                                    shear_centre=(0.005, 0.01))  # coupled 6x6 law
+    ids = b.add_beam_line("c", (0, 0, 0), (3.0, 0.5, 0.2), n_el, sec)
+    b.add_clamp(ids[0])
+    b.add_force(ids[-1], (0.0, 30.0, 80.0))
+    model, params = b.build()
+    term = static._terms(model, params, initial_state(params), params.loads)[0]
+    assert term.batched_jacobian is not None
+    z = jnp.asarray(np.random.default_rng(1).normal(scale=0.2, size=model.n_unknowns))
+    ref = term._replace(jacobian=None, batched_jacobian=None)  # jacfwd of the residual
+    r0, J0, _ = jax.jit(lambda z: assembly.residual_and_jacobian([ref], z))(z)
+    r1, J1, _ = jax.jit(lambda z: assembly.residual_and_jacobian([term], z))(z)
+    scale = float(jnp.max(jnp.abs(J0)))
+    np.testing.assert_allclose(r1, r0, rtol=0, atol=1e-13 * float(jnp.max(jnp.abs(r0))))
+    np.testing.assert_allclose(J1, J0, rtol=0, atol=1e-14 * scale)
+    plan = banded.plan(model)
+    B1 = jax.jit(lambda z: assembly.residual_and_jacobian([term], z, plan)[1])(z)
+    B0 = jax.jit(lambda z: assembly.residual_and_jacobian([ref], z, plan)[1])(z)
+    np.testing.assert_allclose(B1, B0, rtol=0, atol=1e-14 * scale)
+    if n_el == 301:  # under vmap (designs, states): the chunked, padded element-last path batches
+        Bv = jax.jit(jax.vmap(lambda z: assembly.residual_and_jacobian([term], z, plan)[1]))(jnp.stack([z, 0.5 * z]))
+        np.testing.assert_allclose(Bv[0], B0, rtol=0, atol=1e-14 * scale)
+        B2 = jax.jit(lambda z: assembly.residual_and_jacobian([ref], z, plan)[1])(0.5 * z)
+        np.testing.assert_allclose(Bv[1], B2, rtol=0, atol=1e-14 * scale)

@@ -312,8 +312,7 @@ def _terms(ctx: _Ctx, model: Model, params: Params, st: State, hist, lp: LoadPar
             terms.append(_node_dyn_term(ctx, model.beam_nodes, visc, (bd, params.beams.damping), st, hist, True))
         else:
             if ctx.mode == "step":
-                terms.append(assembly.node_term(model.beam_nodes, beam3.residual, bd, with_aux=True,
-                                                jacobian=beam3.residual_jacobian))
+                terms.append(assembly.beam_term(model, params, st, data=bd))
             else:  # configuration fixed: elastic forces do not depend on the accelerations
                 terms.append(_node_dyn_term(ctx, model.beam_nodes, lambda q, kin, d: beam3.residual(q, d), bd, st,
                                             hist, True))

@@ -38,8 +38,7 @@ def _lin_terms(mode, model: Model, params: Params, st: State, dv):
 
             terms.append(dyn._node_dyn_term(ctx, model.beam_nodes, visc, (bd, params.beams.damping), st, None, True))
         elif mode == "static":
-            terms.append(assembly.node_term(model.beam_nodes, beam3.residual, bd, with_aux=True,
-                                            jacobian=beam3.residual_jacobian))
+            terms.append(assembly.beam_term(model, params, st, data=bd))
     terms += dyn.inertia_terms(ctx, model, params, st, None, dyn.inertia_nodes(model), dv.bodies, dv.vm, grav)
     if mode != "lin_a":  # aerodynamic damping (velocities) and stiffness (configuration)
         terms += dyn.aero_terms(ctx, model, params, st, None)
