@@ -22,7 +22,8 @@ Timing conventions
   under 0.3 s, 2 under 1.5 s, else 1), including the conversion of the outputs to numpy.
   ``cpu`` is the process CPU time of the same calls (all threads).
 * The process is made single-threaded before numpy / jax are imported
-  (``OPENBLAS_NUM_THREADS=1``, ``XLA_FLAGS=--xla_cpu_multi_thread_eigen=false``) and
+  (``OPENBLAS_NUM_THREADS=1``, ``XLA_FLAGS=--xla_cpu_multi_thread_eigen=false``, pinned to
+  one core: see ``_bench_env``) and
   jfvbeam's persistent compilation cache is off (``JFVBEAM_NO_CACHE=1``), so compile
   times are real.  Values already set in the environment are respected.
 * The machine is a shared 2-core CPU machine (load average 3-5): the times are
@@ -945,7 +946,8 @@ def main(argv=None):
             "date": time.strftime("%Y-%m-%d %H:%M:%S"), "git": git_info(),
             "python": sys.version.split()[0], "jax": jax.__version__, "numpy": np.__version__,
             "jfvbeam": getattr(jf, "__version__", "?"), "platform": platform.platform(),
-            "cpu_count": os.cpu_count(), "device": str(jax.devices()[0]), "load_avg_start": load_avg(),
+            "cpu_count": os.cpu_count(), "cpu_affinity": sorted(os.sched_getaffinity(0)),
+            "device": str(jax.devices()[0]), "load_avg_start": load_avg(),
             "env": {k: os.environ.get(k) for k in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "XLA_FLAGS",
                                                      "JFVBEAM_NO_CACHE")},
             "newton_options_default": dict(nopt._asdict()) if hasattr(nopt, "_asdict") else str(nopt),

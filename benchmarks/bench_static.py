@@ -472,7 +472,7 @@ def main(argv=None):
             "date": time.strftime("%Y-%m-%d %H:%M:%S"),
             "python": sys.version.split()[0], "jax": jax.__version__, "numpy": np.__version__,
             "jfvbeam": getattr(jf, "__version__", "?"), "platform": platform.platform(),
-            "cpu_count": os.cpu_count(), "device": str(jax.devices()[0]),
+            "cpu_count": os.cpu_count(), "cpu_affinity": sorted(os.sched_getaffinity(0)), "device": str(jax.devices()[0]),
             "env": {k: os.environ.get(k) for k in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "XLA_FLAGS", "JFVBEAM_NO_CACHE")},
             "config": cfg,
             "timing": "first call = trace + compile + run; compile = first call - median run; run = median of "
