@@ -1,7 +1,9 @@
 """Cost of one Newton iteration against model size: dense against block-tridiagonal solves.
 
-One iteration = residual + element Jacobians (the beam's closed form, vmapped) + assembly +
-factorisation + solve, jitted, at a deformed state of the static problem.  Two topologies:
+One iteration = residual + element Jacobians (the beam's closed form: vmapped per element, or
+the element-last kernel from ``assembly.BATCHED_MIN_ELEMENTS`` beams) + assembly +
+factorisation + solve, jitted with the library's compiler options, at a deformed state of
+the static problem.  Two topologies:
 
 * chain: a clamped cantilever of N elements;
 * tree: a clamped tower of N/4 elements carrying three branches of N/4 elements each, welded
@@ -31,7 +33,7 @@ import jax.numpy as jnp
 import numpy as np
 
 import jfvbeam as jf
-from jfvbeam import assembly, banded
+from jfvbeam import _config, assembly, banded
 from jfvbeam.analyses import static
 from jfvbeam.newton import solve_equilibrated
 from jfvbeam.state import initial_state
@@ -84,8 +86,10 @@ def measure(model, params, solver, repeats):
             return solve_equilibrated(J[jnp.ix_(free, free)], -r[free])
         return banded.solve_free(plan, banded.factor(J), -r[free])
 
-    def elements(z):  # element residuals and Jacobians only (no scatter, no solve): closed form
-        t = terms[0]
+    def elements(z):  # element residuals and Jacobians only (no scatter, no solve): closed form,
+        t = terms[0]  # the path the assembly takes (element-last from BATCHED_MIN_ELEMENTS beams)
+        if t.batched_jacobian is not None and t.idx.shape[0] >= assembly.BATCHED_MIN_ELEMENTS:
+            return assembly._batched_jacobian(t, z)
         return jax.vmap(t.jacobian)(z[t.idx], t.data)[:2]
 
     def elements_jacfwd(z):  # the same by forward-mode differentiation of the residual
@@ -95,7 +99,7 @@ def measure(model, params, solver, repeats):
 
     out = {}
     for name, fn in (("iteration", iteration), ("elements", elements), ("elements_jacfwd", elements_jacfwd)):
-        jf_ = jax.jit(fn)
+        jf_ = _config.jit(fn)  # the library's compiler options
         t0 = time.perf_counter()
         jax.block_until_ready(jf_(z))
         out[name + "_compile_s"] = time.perf_counter() - t0

@@ -316,3 +316,32 @@ def test_acceleration_level_joint_rows_equal_autodiff_of_the_constraint_path():
         np.testing.assert_allclose(r, r_ref, rtol=0, atol=2e-14 * scale, err_msg=str(kind))
         np.testing.assert_allclose(jax.jit(kernel)(z, data)[0], r, rtol=0, atol=1e-15 * scale, err_msg=str(kind))
         np.testing.assert_allclose(J, J_ref, rtol=0, atol=2e-14 * scale, err_msg=str(kind))
+
+
+def test_step_joint_jacobian_equals_forward_mode_of_the_kernel():
+    """The step kernel's Jacobian ``[[K, B^T], [B T, 0]]`` (closed-form rows, forward mode
+    only for the geometric stiffness K) against ``jax.jacfwd`` of the whole kernel, away
+    from the reference (random increments, multipliers, frames and offsets), on the drive
+    kinds, both welds and a sample of the rest."""
+    import jax
+    import jax.numpy as jnp
+
+    from jfvbeam.elements import joints
+    from jfvbeam.rotations import rotation_from_g
+
+    rng = np.random.default_rng(13)
+    rot = lambda: np.asarray(rotation_from_g(rng.normal(size=3)))
+    kinds = list(_joint_kinds())
+    drives = [k for k in kinds if k.drive and k.axis == 2 and all(k.pos_lock)]
+    welds = [next(k for k in kinds if k.rot == "all" and k.grounded == g) for g in (False, True)]
+    for kind in drives + welds + [k for k in kinds if not k.drive][::13]:
+        nn = kind.n_nodes
+        d = joints.JointData(rng.normal(size=3), rot(), rng.normal(size=3), rot(), jnp.asarray([0.4, 3.0, 0.2, 0.0]))
+        data = (rng.normal(size=(2, 3)), np.stack([rot(), rot()]), d)
+        kernel = joints.make_kernel(kind, 0.3)
+        z = jnp.asarray(np.concatenate([0.3 * rng.normal(size=6 * nn), rng.normal(size=kind.n_equations)]))
+        J, r, _ = jax.jit(kernel.jacobian)(z, data)
+        J_ref = jax.jit(jax.jacfwd(lambda zz: kernel(zz, data)[0]))(z)
+        scale = 1.0 + float(np.max(np.abs(J_ref)))
+        np.testing.assert_allclose(r, kernel(z, data)[0], rtol=0, atol=1e-15 * scale, err_msg=str(kind))
+        np.testing.assert_allclose(J, J_ref, rtol=0, atol=1e-14 * scale, err_msg=str(kind))

@@ -25,11 +25,12 @@ from __future__ import annotations
 
 from typing import NamedTuple
 
+import jax
 import jax.numpy as jnp
 import numpy as np
 
 from .. import timefunctions
-from ..rotations import _EPS, axial, rotation_delta_from_g, skew
+from ..rotations import _EPS, G_from_g, axial, rotation_delta_from_g, skew
 from .beam3 import element_scope
 
 _scope = element_scope("jfvbeam.joint")
@@ -173,9 +174,14 @@ def _split(kind, q):
 
 
 def make_kernel(kind: JointKind, t):
-    """Kernel ``(z_loc, (x_ref, R_ref, JointData)) -> r_loc`` for joints of ``kind`` at time ``t``.
+    """Kernel ``(z_loc, (x_ref, R_ref, JointData)) -> r_loc`` for joints of ``kind`` at time
+    ``t``, and its Jacobian ``(z_loc, data) -> (J, r_loc, None)``.
 
     ``z_loc = [q_a, (q_b), lambda]``; ``x_ref`` (2, 3), ``R_ref`` (2, 3, 3) the sides' reference.
+    The Jacobian is ``[[K, B^T], [B T, 0]]``: ``B`` the closed-form rows of :func:`_rows`
+    (spatial virtual motions), ``T = diag(I, G(g_a), I, G(g_b))`` turning parameter
+    increments into spatial rotations, and only the geometric stiffness ``K = d(B^T
+    lambda)/dq`` from forward-mode differentiation (6 or 12 tangents, not 6 n + n_eq).
     """
     nn = kind.n_nodes
 
@@ -184,16 +190,35 @@ def make_kernel(kind: JointKind, t):
         R = R_ref + rotation_delta_from_g(q[3:]) @ R_ref
         return x, R
 
-    @_scope
-    def kernel(z, data):
+    def rows(q, data):
         x_ref, R_ref, d = data
-        q, lam = z[: 6 * nn], z[6 * nn :]
         qa, qb = _split(kind, q)
         xa, Ra = config(qa, x_ref[0], R_ref[0])
         xb, Rb = config(qb, x_ref[1], R_ref[1])
-        phi, B = constraint_and_rows(kind, xa, Ra, xb, Rb, d, t)
+        return constraint_and_rows(kind, xa, Ra, xb, Rb, d, t)
+
+    @_scope
+    def kernel(z, data):
+        q, lam = z[: 6 * nn], z[6 * nn :]
+        phi, B = rows(q, data)
         return jnp.concatenate([B.T @ lam, phi]), None
 
+    @_scope
+    def jacobian(z, data):
+        q, lam = z[: 6 * nn], z[6 * nn :]
+
+        def forces(qq):
+            phi, B = rows(qq, data)
+            return B.T @ lam, (phi, B)
+
+        K, (phi, B) = jax.jacfwd(forces, has_aux=True)(q)
+        BT = jnp.concatenate([blk for i in range(nn) for blk in
+                              (B[:, 6 * i: 6 * i + 3], B[:, 6 * i + 3: 6 * i + 6] @ G_from_g(q[6 * i + 3: 6 * i + 6]))], 1)
+        ne = phi.shape[0]
+        J = jnp.concatenate([jnp.concatenate([K, B.T], 1), jnp.concatenate([BT, jnp.zeros((ne, ne))], 1)], 0)
+        return J, jnp.concatenate([B.T @ lam, phi]), None
+
+    kernel.jacobian = jacobian
     return kernel
 
 
