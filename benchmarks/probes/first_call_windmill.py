@@ -2,9 +2,12 @@
 1 s at dt = 0.005 s, then a run of a nearby length (1.1 s: 110 outputs, in the same output
 bucket as 100, no compilation) and of a new length (2 s, another bucket: the loop
 recompiles).  Compare two
-trees side by side with ``PYTHONPATH=<tree> python ...``."""
+trees side by side with ``PYTHONPATH=<tree> python ...``.  The persistent compilation cache
+is off unless ``JFVBEAM_CACHE_DIR`` is set: run twice with a new directory for the cached
+first call."""
 import os, sys, time
-os.environ["JFVBEAM_NO_CACHE"]="1"
+if not os.environ.get("JFVBEAM_CACHE_DIR"):
+    os.environ["JFVBEAM_NO_CACHE"] = "1"
 t0 = time.perf_counter()
 import numpy as np, jfvbeam as jf
 from jfvbeam.examples import windmill as W
