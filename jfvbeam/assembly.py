@@ -203,13 +203,11 @@ def residual_and_jacobian(terms, z, plan=None):
                 Je, (out, aux) = jax.vmap(jax.jacfwd(f, has_aux=True))(z[t.idx], t.data)
             Je = ElementJacobians(t.idx, Je.reshape(-1), None)
         r = r.at[t.idx].add(out)
-        if plan is None and Je.pos is None:
+        if plan is None:
+            pos = np.arange(Je.values.shape[0]) if Je.pos is None else Je.pos
             k = t.idx.shape[1]
-            J = J.at[t.idx[:, :, None], t.idx[:, None, :]].add(Je.values.reshape(-1, k, k))
-        elif plan is None:  # element-last entries, through their static positions
-            k = t.idx.shape[1]
-            rows = np.where(Je.pos >= 0, np.repeat(t.idx, k, axis=1).reshape(-1)[Je.pos], n)
-            cols = np.where(Je.pos >= 0, np.tile(t.idx, (1, k)).reshape(-1)[Je.pos], n)
+            rows = np.where(pos >= 0, np.repeat(t.idx, k, axis=1).reshape(-1)[pos], n)
+            cols = np.where(pos >= 0, np.tile(t.idx, (1, k)).reshape(-1)[pos], n)
             J = J.at[rows, cols].add(Je.values, mode="drop")
         else:
             blocks.append(Je)
