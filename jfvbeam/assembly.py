@@ -140,7 +140,7 @@ def residual(terms, z):
     auxs = []
     for t in terms:
         out, aux = jax.vmap(t.kernel)(z[t.idx], t.data)
-        r = r.at[t.idx].add(out)
+        r = r.at[t.idx.reshape(-1)].add(out.reshape(-1))
         auxs.append(aux)
     return r, auxs
 
@@ -202,7 +202,7 @@ def residual_and_jacobian(terms, z, plan=None):
             else:
                 Je, (out, aux) = jax.vmap(jax.jacfwd(f, has_aux=True))(z[t.idx], t.data)
             Je = ElementJacobians(t.idx, Je.reshape(-1), None)
-        r = r.at[t.idx].add(out)
+        r = r.at[t.idx.reshape(-1)].add(out.reshape(-1))
         if plan is None:
             pos = np.arange(Je.values.shape[0]) if Je.pos is None else Je.pos
             k = t.idx.shape[1]
