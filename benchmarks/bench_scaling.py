@@ -88,7 +88,7 @@ def measure(model, params, solver, repeats):
 
     def elements(z):  # element residuals and Jacobians only (no scatter, no solve): closed form,
         t = terms[0]  # the path the assembly takes (element-last from BATCHED_MIN_ELEMENTS beams)
-        if t.batched_jacobian is not None and t.idx.shape[0] >= assembly.BATCHED_MIN_ELEMENTS:
+        if assembly.takes_batched_path(t):
             return assembly._batched_jacobian(t, z)
         return jax.vmap(t.jacobian)(z[t.idx], t.data)[:2]
 

@@ -160,6 +160,11 @@ def _chunks(n):
     return m, -(-n // m)
 
 
+def takes_batched_path(t: Term):
+    """Whether :func:`residual_and_jacobian` evaluates ``t`` with its element-last kernel."""
+    return t.batched_jacobian is not None and t.idx.shape[0] >= BATCHED_MIN_ELEMENTS
+
+
 def _batched_jacobian(t: Term, z):
     """Residual (E, k) and :class:`ElementJacobians` of a term's element-last kernel, run
     in ``lax.map`` chunks (the last one padded with copies of element 0, dropped)."""
@@ -194,7 +199,7 @@ def residual_and_jacobian(terms, z, plan=None):
             return out, (out, aux)
 
         aux = None
-        if t.batched_jacobian is not None and t.idx.shape[0] >= BATCHED_MIN_ELEMENTS:  # element-last closed form
+        if takes_batched_path(t):  # element-last closed form
             out, Je = _batched_jacobian(t, z)
         else:
             if t.jacobian is not None:  # closed form

@@ -233,6 +233,15 @@ def _joint_kinds():
                 yield JointKind(grounded, lock, rot, axis, drive, "sine" if drive else "")
 
 
+def _kind_sample(stride):
+    """Both drives (grounded or not), both welds and every ``stride``-th other kind: each
+    kind traces anew, the sample keeps a test short."""
+    kinds = list(_joint_kinds())
+    drives = [k for k in kinds if k.drive and k.axis == 2 and all(k.pos_lock)]
+    welds = [next(k for k in kinds if k.rot == "all" and k.grounded == g) for g in (False, True)]
+    return drives + welds + [k for k in kinds if not k.drive][::stride]
+
+
 def test_closed_form_constraint_rows_equal_autodiff_of_the_constraint():
     """The reaction rows ``B`` (closed form) against forward-mode differentiation of the
     constraint under spatial virtual motions, every joint kind, random frames and offsets."""
@@ -276,11 +285,7 @@ def test_acceleration_level_joint_rows_equal_autodiff_of_the_constraint_path():
 
     rng = np.random.default_rng(11)
     rot = lambda: np.asarray(rotation_from_g(rng.normal(size=3)))
-    kinds = list(_joint_kinds())
-    drives = [k for k in kinds if k.drive and k.axis == 2 and all(k.pos_lock)]  # both drives, grounded or not
-    welds = [next(k for k in kinds if k.rot == "all" and k.grounded == g) for g in (False, True)]
-    kinds = drives + welds + [k for k in kinds if not k.drive][::19]
-    for kind in kinds:
+    for kind in _kind_sample(19):
         nn, t0 = kind.n_nodes, 0.3
         d = joints.JointData(rng.normal(size=3), rot(), rng.normal(size=3), rot(), jnp.asarray([0.4, 3.0, 0.2, 0.0]))
         x_ref, R_ref = rng.normal(size=(2, 3)), np.stack([rot(), rot()])
@@ -331,16 +336,13 @@ def test_step_joint_jacobian_equals_forward_mode_of_the_kernel():
 
     rng = np.random.default_rng(13)
     rot = lambda: np.asarray(rotation_from_g(rng.normal(size=3)))
-    kinds = list(_joint_kinds())
-    drives = [k for k in kinds if k.drive and k.axis == 2 and all(k.pos_lock)]
-    welds = [next(k for k in kinds if k.rot == "all" and k.grounded == g) for g in (False, True)]
-    for kind in drives + welds + [k for k in kinds if not k.drive][::13]:
+    for kind in _kind_sample(13):
         nn = kind.n_nodes
         d = joints.JointData(rng.normal(size=3), rot(), rng.normal(size=3), rot(), jnp.asarray([0.4, 3.0, 0.2, 0.0]))
         data = (rng.normal(size=(2, 3)), np.stack([rot(), rot()]), d)
-        kernel = joints.make_kernel(kind, 0.3)
+        kernel, jacobian = joints.make_kernel(kind, 0.3)
         z = jnp.asarray(np.concatenate([0.3 * rng.normal(size=6 * nn), rng.normal(size=kind.n_equations)]))
-        J, r, _ = jax.jit(kernel.jacobian)(z, data)
+        J, r, _ = jax.jit(jacobian)(z, data)
         J_ref = jax.jit(jax.jacfwd(lambda zz: kernel(zz, data)[0]))(z)
         scale = 1.0 + float(np.max(np.abs(J_ref)))
         np.testing.assert_allclose(r, kernel(z, data)[0], rtol=0, atol=1e-15 * scale, err_msg=str(kind))

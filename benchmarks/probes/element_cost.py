@@ -41,7 +41,7 @@ for N in Ns:
     q, data = z[term.idx].reshape(-1, 3, 6), term.data
     plan = banded.plan(model)
     per_el = term._replace(batched_jacobian=None)
-    last = N >= assembly.BATCHED_MIN_ELEMENTS
+    last = assembly.takes_batched_path(term)
 
     def compiled(fn, *args):
         f = _config.jit(fn)

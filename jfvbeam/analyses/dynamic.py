@@ -162,8 +162,8 @@ def _joint_terms(ctx: _Ctx, model: Model, params: Params, st: State, hist):
         x_ref, R_ref = st.x[ref_nodes], st.R[ref_nodes]
         idx = np.concatenate([assembly.node_dofs(nodes), off + ne * np.arange(n)[:, None] + np.arange(ne)], 1)
         if ctx.mode in ("step", "static"):
-            kernel = joints.make_kernel(kind, ctx.t)
-            terms.append(assembly.Term(idx, kernel, (x_ref, R_ref, d), kernel.jacobian))
+            kernel, jacobian = joints.make_kernel(kind, ctx.t)
+            terms.append(assembly.Term(idx, kernel, (x_ref, R_ref, d), jacobian))
         else:
             kernel, jacobian = _joint_accel_kernel(kind, ctx.t)
             terms.append(assembly.Term(idx, kernel, (x_ref, R_ref, d, hist.v[ref_nodes], hist.w[ref_nodes]),

@@ -5,9 +5,10 @@ docstring for the variations), laid out as a structure of arrays: every vector i
 ``(..., 3, E)`` and every matrix ``(..., 3, 3, E)`` with the E elements on the innermost
 axis, and every 3x3 product is written out as three broadcast multiply-adds.  XLA then
 compiles the kernel into loop fusions that run along the elements with vector
-instructions, instead of many small batched matrix products; on models with tens of
-elements or more it costs about half as much per element (``benchmarks/probes/element_cost.py``),
-at the price of a longer compile.  :mod:`jfvbeam.assembly` takes this path from
+instructions, instead of many small batched matrix products.  At 10^4 elements it costs
+0.57x the per-element kernel, whose intermediates leave the cache; from 64 elements the
+whole assembly costs 0.6-0.8x (``benchmarks/probes/element_cost.py``), at the price of a
+longer compile.  :mod:`jfvbeam.assembly` takes this path from
 :data:`jfvbeam.assembly.BATCHED_MIN_ELEMENTS` beams, in chunks that stay in cache.
 
 The derivative blocks are grouped by what they multiply: with ``N_jk``, ``N'_jk`` the

@@ -174,8 +174,9 @@ def _split(kind, q):
 
 
 def make_kernel(kind: JointKind, t):
-    """Kernel ``(z_loc, (x_ref, R_ref, JointData)) -> r_loc`` for joints of ``kind`` at time
-    ``t``, and its Jacobian ``(z_loc, data) -> (J, r_loc, None)``.
+    """``(kernel, jacobian)`` for joints of ``kind`` at time ``t``, as for an
+    :class:`~jfvbeam.assembly.Term`: ``kernel(z_loc, (x_ref, R_ref, JointData)) -> (r_loc,
+    None)`` and ``jacobian(z_loc, data) -> (J, r_loc, None)``.
 
     ``z_loc = [q_a, (q_b), lambda]``; ``x_ref`` (2, 3), ``R_ref`` (2, 3, 3) the sides' reference.
     The Jacobian is ``[[K, B^T], [B T, 0]]``: ``B`` the closed-form rows of :func:`_rows`
@@ -218,8 +219,7 @@ def make_kernel(kind: JointKind, t):
         J = jnp.concatenate([jnp.concatenate([K, B.T], 1), jnp.concatenate([BT, jnp.zeros((ne, ne))], 1)], 0)
         return J, jnp.concatenate([B.T @ lam, phi]), None
 
-    kernel.jacobian = jacobian
-    return kernel
+    return kernel, jacobian
 
 
 def reference_jacobian_rows(kind: JointKind, xa, Ra, xb, Rb, d, theta0=0.0):
