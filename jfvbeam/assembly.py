@@ -28,7 +28,12 @@ from .model import LoadParams, Model, Params
 from .state import State
 
 
-BATCHED_MIN_ELEMENTS = 64  # a term's element-last kernel from this many elements (benchmarks/probes/element_cost.py)
+# A term's element-last kernel from this many elements (benchmarks/probes/element_cost.py).
+# One-off solves (static, linearisations) keep the per-element kernel below 64 beams: there
+# it runs as fast and compiles 0.7-2.5 s faster.  The time loop passes ``batched_from=1``
+# (``dynamic.STEP_BATCHED_MIN_ELEMENTS``): inside a step, the per-element kernel's ~100 small
+# matrix products are as many kernel launches, the element-last one's a few loop fusions.
+BATCHED_MIN_ELEMENTS = 64
 BATCH_CHUNK = 256  # at most this many elements per call of an element-last kernel: intermediates stay in cache
 
 
@@ -134,12 +139,17 @@ def dead_load_vector(model: Model, lp: LoadParams, n_unknowns=None):
     return r
 
 
-def residual(terms, z):
-    """Assembled residual (like ``z``) of ``terms`` and the list of their aux outputs."""
+def residual(terms, z, batched_from: int | None = None):
+    """Assembled residual (like ``z``) of ``terms`` and the list of their aux outputs.
+    Terms of at least ``batched_from`` elements (default: none) with an element-last
+    kernel take it, its Jacobian left unused (XLA drops it); their aux output is None."""
     r = jnp.zeros_like(z)
     auxs = []
     for t in terms:
-        out, aux = jax.vmap(t.kernel)(z[t.idx], t.data)
+        if batched_from is not None and takes_batched_path(t, batched_from):
+            out, aux = _batched_jacobian(t, z)[0], None
+        else:
+            out, aux = jax.vmap(t.kernel)(z[t.idx], t.data)
         r = r.at[t.idx.reshape(-1)].add(out.reshape(-1))
         auxs.append(aux)
     return r, auxs
@@ -160,9 +170,9 @@ def _chunks(n):
     return m, -(-n // m)
 
 
-def takes_batched_path(t: Term):
+def takes_batched_path(t: Term, batched_from: int = BATCHED_MIN_ELEMENTS):
     """Whether :func:`residual_and_jacobian` evaluates ``t`` with its element-last kernel."""
-    return t.batched_jacobian is not None and t.idx.shape[0] >= BATCHED_MIN_ELEMENTS
+    return t.batched_jacobian is not None and t.idx.shape[0] >= batched_from
 
 
 def _batched_jacobian(t: Term, z):
@@ -184,10 +194,11 @@ def _batched_jacobian(t: Term, z):
     return r_full, ElementJacobians(t.idx, J.reshape(-1), pos.reshape(-1))
 
 
-def residual_and_jacobian(terms, z, plan=None):
+def residual_and_jacobian(terms, z, plan=None, batched_from: int = BATCHED_MIN_ELEMENTS):
     """Residual (n,), Jacobian and aux outputs of ``terms`` at ``z`` (n,).  The Jacobian is
     dense (n, n), or with a :class:`~jfvbeam.banded.BandedPlan` the bands (levels, 3,
-    size, size) of its free-free part."""
+    size, size) of its free-free part.  Terms of at least ``batched_from`` elements with an
+    element-last kernel take it (their aux output is None)."""
     n = z.shape[0]
     r = jnp.zeros(n)
     J = jnp.zeros((n, n)) if plan is None else None
@@ -199,7 +210,7 @@ def residual_and_jacobian(terms, z, plan=None):
             return out, (out, aux)
 
         aux = None
-        if takes_batched_path(t):  # element-last closed form
+        if takes_batched_path(t, batched_from):  # element-last closed form
             out, Je = _batched_jacobian(t, z)
         else:
             if t.jacobian is not None:  # closed form

@@ -57,6 +57,33 @@ def test_element_last_kernel_equals_forward_mode():
     np.testing.assert_allclose(J, Jf, rtol=0, atol=1e-14 * float(jnp.max(jnp.abs(Jf))))
 
 
+@pytest.mark.parametrize("kernel", ["per-element", "element-last"])
+def test_residual_exact_to_round_off_of_tiny_increments(kernel):
+    """About a stress-free reference (no reference strains, no prestress) the residual's
+    second difference r(2q) - 2 r(q) + r(0) is the quadratic term of its Taylor expansion,
+    so doubling q multiplies it by 4 (to O(q)).  At increments of 1e-7 that term is 1e-14 of
+    the stiffness: only a residual built from the increments (strains from dp', not from
+    p' - p'_ref) resolves it; a difference of totals leaves round-off of 1e-16 of the
+    stiffness, an error of 1e-2 in the ratio (the element-last kernel had it until 2026-12-18)."""
+    from jfvbeam.elements import beam3_batched
+
+    rng = np.random.default_rng(8)
+    ds = [_random_element(rng, 0.5) for _ in range(5)]
+    d = jax.tree.map(lambda *a: jnp.stack(a), *ds)
+    d = d._replace(sec_eps_ref=0 * d.sec_eps_ref, sec_kap_ref=0 * d.sec_kap_ref, prestress=0 * d.prestress)
+    q = jnp.asarray(1e-7 * rng.normal(size=(5, 3, 6)))
+    if kernel == "per-element":
+        r = jax.jit(jax.vmap(lambda q, d: beam3.residual(q, d)[0]))
+    else:
+        r = jax.jit(lambda q, d: jnp.moveaxis(beam3_batched.residual_jacobian(q, d)[1], -1, 0))
+    r0 = r(0 * q, d)
+    np.testing.assert_array_equal(r0, 0.0)
+    second = lambda q: r(2 * q, d) - 2 * r(q, d)  # noqa: E731
+    d1, d2 = second(q), second(2 * q)
+    assert float(jnp.max(jnp.abs(d1))) > 1e-15 * float(jnp.max(jnp.abs(d.D)))  # the quadratic term is there
+    np.testing.assert_allclose(d2, 4 * d1, rtol=0, atol=1e-5 * float(jnp.max(jnp.abs(4 * d1))))
+
+
 @pytest.mark.parametrize("n_el", [64, 301])
 def test_assembled_jacobian_takes_the_element_last_path_in_chunks(n_el):
     """A chain of n_el beams with a coupled law (>= BATCHED_MIN_ELEMENTS; 301: two lax.map

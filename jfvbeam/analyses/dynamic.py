@@ -36,6 +36,12 @@ from ..state import State, initial_state
 
 __all__ = ["simulate", "Simulation"]
 
+# The step Jacobian takes the beams' element-last kernel at every size (assembly's
+# ``batched_from``): one step is a few hundred small kernels, and the per-element kernel's
+# matrix products are a third of them (P5 / P6 at N = 4-32 take 8-25 % less time per step,
+# benchmarks/README.md "Element-last kernel in the time loop").
+STEP_BATCHED_MIN_ELEMENTS = 1
+
 
 # ----------------------------------------------------------------------------------------
 # model-derived traced data
@@ -421,11 +427,11 @@ def _build_run(model: Model, kind: str, opts: NewtonOptions, save_every: int, n_
 
     def rj_of(terms, dead):
         def rj(z):
-            r, J, _ = assembly.residual_and_jacobian(terms, z, plan)
+            r, J, _ = assembly.residual_and_jacobian(terms, z, plan, STEP_BATCHED_MIN_ELEMENTS)
             return r + dead, J
 
         def r_only(z):
-            return assembly.residual(terms, z)[0] + dead
+            return assembly.residual(terms, z, STEP_BATCHED_MIN_ELEMENTS)[0] + dead
 
         return rj, r_only
 

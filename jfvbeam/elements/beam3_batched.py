@@ -9,7 +9,10 @@ instructions, instead of many small batched matrix products.  At 10^4 elements i
 0.57x the per-element kernel, whose intermediates leave the cache; from 64 elements the
 whole assembly costs 0.6-0.8x (``benchmarks/probes/element_cost.py``), at the price of a
 longer compile.  :mod:`jfvbeam.assembly` takes this path from
-:data:`jfvbeam.assembly.BATCHED_MIN_ELEMENTS` beams, in chunks that stay in cache.
+:data:`jfvbeam.assembly.BATCHED_MIN_ELEMENTS` beams in one-off solves and at every size in
+the time loop (few fused kernels instead of many small products per step), in chunks that
+stay in cache.  Strains come from the increments of the reference points, never from a
+difference of totals, so residuals at tiny increments are exact to their own round-off.
 
 The derivative blocks are grouped by what they multiply: with ``N_jk``, ``N'_jk`` the
 shape functions and their arc-length derivatives at evaluation point j for node k, the
@@ -92,11 +95,13 @@ def residual_jacobian(q, d: BeamData):
     # configuration (as beam3.strains / sections / nodal_forces)
     f_ref = _mv(R_ref, offset)
     c_n = _c(g)
-    a = f_ref + _mv(_delta_R(g, c_n), f_ref)  # current offsets R f
-    p_nodes = x_ref + u + a
-    p_s = _at_points(dN, p_nodes)  # p'
+    df = _mv(_delta_R(g, c_n), f_ref)  # (R - R_r) f
+    a = f_ref + df  # current offsets R f
+    dp_nodes = u + df  # increments of the reference points
+    p_nodes = x_ref + f_ref + dp_nodes
     p_ref_s = _at_points(dN, x_ref + f_ref)
-    dp_s = p_s - p_ref_s
+    dp_s = _at_points(dN, dp_nodes)  # the increment of p' from the increments, not a
+    p_s = p_ref_s + dp_s  # difference of totals: exact to round-off of the increment
     g_s, g_p = _at_points(N_EVAL, g), _at_points(dN, g)
     c_s = _c(g_s)
     dR_s = _delta_R(g_s, c_s)
