@@ -89,7 +89,7 @@ def measure(model, params, solver, repeats):
     def elements(z):  # element residuals and Jacobians only (no scatter, no solve): closed form,
         t = terms[0]  # the path the assembly takes (element-last from BATCHED_MIN_ELEMENTS beams)
         if assembly.takes_batched_path(t):
-            return assembly._batched_jacobian(t, z)
+            return assembly._batched_jacobian(t, z)[:2]
         return jax.vmap(t.jacobian)(z[t.idx], t.data)[:2]
 
     def elements_jacfwd(z):  # the same by forward-mode differentiation of the residual

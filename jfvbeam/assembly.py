@@ -55,7 +55,7 @@ def node_term(conn, kernel, data, with_aux=False, jacobian=None, batched_jacobia
     """A term whose kernel acts on ``q`` (k, 6) of its k nodes and returns (k, 6);
     ``jacobian`` (optional, with aux) returns ``(J (k, 6, k, 6), r (k, 6), aux)``;
     ``batched_jacobian`` (optional) maps ``q`` (n, k, 6) of n elements to ``(J (k, 6, k, 6, n),
-    r (k, 6, n))``."""
+    r (k, 6, n), aux)``, the aux leaves with the element axis last."""
     k = np.asarray(conn).shape[1]
 
     def flat(z, d):
@@ -68,8 +68,8 @@ def node_term(conn, kernel, data, with_aux=False, jacobian=None, batched_jacobia
         return J.reshape(6 * k, 6 * k), out.reshape(-1), aux
 
     def flat_batched(z, d):
-        J, out = batched_jacobian(z.reshape(-1, k, 6), d)
-        return J.reshape(6 * k, 6 * k, -1), out.reshape(6 * k, -1)
+        J, out, aux = batched_jacobian(z.reshape(-1, k, 6), d)
+        return J.reshape(6 * k, 6 * k, -1), out.reshape(6 * k, -1), aux
 
     return Term(node_dofs(conn), flat, data, None if jacobian is None else flat_jacobian,
                 None if batched_jacobian is None else flat_batched)
@@ -142,12 +142,12 @@ def dead_load_vector(model: Model, lp: LoadParams, n_unknowns=None):
 def residual(terms, z, batched_from: int | None = None):
     """Assembled residual (like ``z``) of ``terms`` and the list of their aux outputs.
     Terms of at least ``batched_from`` elements (default: none) with an element-last
-    kernel take it, its Jacobian left unused (XLA drops it); their aux output is None."""
+    kernel take it, its Jacobian left unused (XLA drops it)."""
     r = jnp.zeros_like(z)
     auxs = []
     for t in terms:
         if batched_from is not None and takes_batched_path(t, batched_from):
-            out, aux = _batched_jacobian(t, z)[0], None
+            out, _, aux = _batched_jacobian(t, z)
         else:
             out, aux = jax.vmap(t.kernel)(z[t.idx], t.data)
         r = r.at[t.idx.reshape(-1)].add(out.reshape(-1))
@@ -176,29 +176,31 @@ def takes_batched_path(t: Term, batched_from: int = BATCHED_MIN_ELEMENTS):
 
 
 def _batched_jacobian(t: Term, z):
-    """Residual (E, k) and :class:`ElementJacobians` of a term's element-last kernel, run
-    in ``lax.map`` chunks (the last one padded with copies of element 0, dropped)."""
+    """Residual (E, k), :class:`ElementJacobians` and aux output (element axis first) of a
+    term's element-last kernel, run in ``lax.map`` chunks (the last one padded with copies
+    of element 0, dropped)."""
     n, k = t.idx.shape
     m, c = _chunks(n)
     sel = np.concatenate([np.arange(n), np.zeros(m * c - n, int)])
     elem = np.concatenate([np.arange(n), np.full(m * c - n, -1)])
     zl, data = z[t.idx[sel]], t.data if m * c == n else jax.tree.map(lambda a: a[sel], t.data)
     if m == 1:
-        J, r = (a[None] for a in t.batched_jacobian(zl, data))
+        J, r, aux = jax.tree.map(lambda a: a[None], t.batched_jacobian(zl, data))
     else:
         split = lambda a: a.reshape((m, c) + a.shape[1:])
-        J, r = jax.lax.map(lambda a: t.batched_jacobian(*a), (split(zl), jax.tree.map(split, data)))
+        J, r, aux = jax.lax.map(lambda a: t.batched_jacobian(*a), (split(zl), jax.tree.map(split, data)))
+    aux = jax.tree.map(lambda a: jnp.moveaxis(a, -1, 1).reshape((m * c,) + a.shape[1:-1])[:n], aux)
     e = elem.reshape(m, 1, 1, c)  # J (m, k, k, c): entry (i, a, b, j) of element i c + j
     pos = np.where(e >= 0, (e * k + np.arange(k)[:, None, None]) * k + np.arange(k)[:, None], -1)
     r_full = jnp.swapaxes(r, 1, 2).reshape(m * c, k)[:n]
-    return r_full, ElementJacobians(t.idx, J.reshape(-1), pos.reshape(-1))
+    return r_full, ElementJacobians(t.idx, J.reshape(-1), pos.reshape(-1)), aux
 
 
 def residual_and_jacobian(terms, z, plan=None, batched_from: int = BATCHED_MIN_ELEMENTS):
     """Residual (n,), Jacobian and aux outputs of ``terms`` at ``z`` (n,).  The Jacobian is
     dense (n, n), or with a :class:`~jfvbeam.banded.BandedPlan` the bands (levels, 3,
     size, size) of its free-free part.  Terms of at least ``batched_from`` elements with an
-    element-last kernel take it (their aux output is None)."""
+    element-last kernel take it."""
     n = z.shape[0]
     r = jnp.zeros(n)
     J = jnp.zeros((n, n)) if plan is None else None
@@ -209,9 +211,8 @@ def residual_and_jacobian(terms, z, plan=None, batched_from: int = BATCHED_MIN_E
             out, aux = kernel(zl, d)
             return out, (out, aux)
 
-        aux = None
         if takes_batched_path(t, batched_from):  # element-last closed form
-            out, Je = _batched_jacobian(t, z)
+            out, Je, aux = _batched_jacobian(t, z)
         else:
             if t.jacobian is not None:  # closed form
                 Je, out, aux = jax.vmap(t.jacobian)(z[t.idx], t.data)

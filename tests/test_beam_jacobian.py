@@ -49,12 +49,16 @@ def test_element_last_kernel_equals_forward_mode():
     ds = [_random_element(rng, 0.5) for _ in range(7)]
     d = jax.tree.map(lambda *a: jnp.stack(a), *ds)
     q = jnp.asarray(0.7 * rng.normal(size=(7, 3, 6)))
-    J, r = jax.jit(beam3_batched.residual_jacobian)(q, d)
+    J, r, sec = jax.jit(beam3_batched.residual_jacobian)(q, d)
     forward = jax.jit(jax.vmap(jax.jacfwd(lambda q, d: beam3.residual(q, d)[0])))
     Jf = jnp.moveaxis(forward(q, d), 0, -1)
-    rf = jnp.moveaxis(jax.vmap(lambda q, d: beam3.residual(q, d)[0])(q, d), 0, -1)
+    rf, sf = jax.vmap(beam3.residual)(q, d)
+    rf = jnp.moveaxis(rf, 0, -1)
     np.testing.assert_allclose(r, rf, rtol=0, atol=1e-13 * float(jnp.max(jnp.abs(rf))))
     np.testing.assert_allclose(J, Jf, rtol=0, atol=1e-14 * float(jnp.max(jnp.abs(Jf))))
+    for name, a, b in zip(sf._fields, sec, sf):  # the section report, element axis last
+        np.testing.assert_allclose(jnp.moveaxis(a, -1, 0), b, rtol=0, atol=1e-13 * float(jnp.max(jnp.abs(b))),
+                                   err_msg=name)
 
 
 @pytest.mark.parametrize("kernel", ["per-element", "element-last"])
@@ -106,11 +110,15 @@ def test_assembled_jacobian_takes_the_element_last_path_in_chunks(n_el):
     assert term.batched_jacobian is not None
     z = jnp.asarray(np.random.default_rng(1).normal(scale=0.2, size=model.n_unknowns))
     ref = term._replace(jacobian=None, batched_jacobian=None)  # jacfwd of the residual
-    r0, J0, _ = jax.jit(lambda z: assembly.residual_and_jacobian([ref], z))(z)
-    r1, J1, _ = jax.jit(lambda z: assembly.residual_and_jacobian([term], z))(z)
+    r0, J0, (s0,) = jax.jit(lambda z: assembly.residual_and_jacobian([ref], z))(z)
+    r1, J1, (s1,) = jax.jit(lambda z: assembly.residual_and_jacobian([term], z))(z)
     scale = float(jnp.max(jnp.abs(J0)))
     np.testing.assert_allclose(r1, r0, rtol=0, atol=1e-13 * float(jnp.max(jnp.abs(r0))))
     np.testing.assert_allclose(J1, J0, rtol=0, atol=1e-14 * scale)
+    _, (s2,) = jax.jit(lambda z: assembly.residual([term], z, batched_from=1))(z)  # Jacobian dropped
+    for name, a, b, c in zip(s0._fields, s0, s1, s2):  # section reports, back in element order
+        np.testing.assert_allclose(b, a, rtol=0, atol=1e-13 * float(jnp.max(jnp.abs(a))), err_msg=name)
+        np.testing.assert_allclose(c, b, rtol=0, atol=1e-14 * float(jnp.max(jnp.abs(a))), err_msg=name)
     plan = banded.plan(model)
     B1 = jax.jit(lambda z: assembly.residual_and_jacobian([term], z, plan)[1])(z)
     B0 = jax.jit(lambda z: assembly.residual_and_jacobian([ref], z, plan)[1])(z)

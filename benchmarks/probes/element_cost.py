@@ -51,7 +51,7 @@ for N in Ns:
 
     runs = {"residual": compiled(lambda a, d: jax.vmap(beam3.residual)(a, d)[0], q, data),
             "per-el J": compiled(lambda a, d: jax.vmap(beam3.residual_jacobian)(a, d)[:1], q, data),
-            "el-last J": compiled(lambda zz: assembly._batched_jacobian(term, zz), z),
+            "el-last J": compiled(lambda zz: assembly._batched_jacobian(term, zz)[:2], z),
             "assembly": compiled(lambda zz: assembly.residual_and_jacobian([per_el], zz, plan)[:2], z)}
     if last:
         runs["asm last"] = compiled(lambda zz: assembly.residual_and_jacobian([term], zz, plan)[:2], z)

@@ -438,7 +438,7 @@ def _build_run(model: Model, kind: str, opts: NewtonOptions, save_every: int, n_
     def post(params, st, hist, c, t, z):
         """Kinematics, section report, joint reactions and violation of converged ``z``."""
         terms, _ = equations(params, st, hist, c, t)
-        _, auxs = assembly.residual(terms[:1], z) if model.n_beams else (None, [None])
+        _, auxs = assembly.residual(terms[:1], z, STEP_BATCHED_MIN_ELEMENTS) if model.n_beams else (None, [None])
         q = z[: 6 * N].reshape(N, 6)
         kin = jax.vmap(lambda qq, xr, Rr, h: integrators.kinematics(kind, qq, xr, Rr, h, c))(q, st.x, st.R, hist)
         sec = auxs[0]

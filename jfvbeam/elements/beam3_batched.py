@@ -30,7 +30,7 @@ from __future__ import annotations
 
 import jax.numpy as jnp
 
-from .beam3 import N_EVAL, BeamData, beam_scope
+from .beam3 import N_EVAL, BeamData, BeamSections, beam_scope
 
 
 def _mm(A, B):
@@ -84,9 +84,11 @@ def _at_points(W, v):
 
 @beam_scope
 def residual_jacobian(q, d: BeamData):
-    """Residual and Jacobian of E elements: ``q`` (E, 3, 6), ``d`` with leading axis E ->
-    ``(J (3, 6, 3, 6, E), r (3, 6, E))``, element axis last, ``J[i, :, k, :, e] = d r_i /
-    d q_k`` of element e (forces in N, moments in N m, about the nodes, global frame)."""
+    """Residual, Jacobian and section report of E elements: ``q`` (E, 3, 6), ``d`` with
+    leading axis E -> ``(J (3, 6, 3, 6, E), r (3, 6, E), BeamSections)``, element axis last,
+    ``J[i, :, k, :, e] = d r_i / d q_k`` of element e (forces in N, moments in N m, about
+    the nodes, global frame); the report's fields as :class:`beam3.BeamSections`'s, each
+    with the element axis last.  Unused outputs cost nothing under jit (XLA drops them)."""
     last = lambda a: jnp.moveaxis(a, 0, -1)
     q = last(q)
     u, g = q[:, :3], q[:, 3:]
@@ -148,4 +150,5 @@ def residual_jacobian(q, d: BeamData):
         return jnp.stack(cols, 1)
 
     J = jnp.stack([reaching(0, 0), reaching(1, 1) - reaching(1, 0), -reaching(2, 1)])
-    return J, r
+    psi = jnp.concatenate([eps, kap], 1)
+    return J, r, BeamSections(R, psi, th, jnp.concatenate([t, m], 1), pos)
