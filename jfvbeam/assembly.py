@@ -42,7 +42,7 @@ class Term(NamedTuple):
     kernel: Callable  # (z_loc (k,), data) -> (r_loc (k,), aux)
     data: Any  # pytree, leading axis n
     jacobian: Callable | None = None  # (z_loc, data) -> (J_loc (k, k), r_loc, aux); None: jacfwd
-    batched_jacobian: Callable | None = None  # (z_loc (n, k), data) -> (J (k, k, n), r (k, n)), element axis last
+    batched_jacobian: Callable | None = None  # (z_loc (n, k), data) -> (J (k, k, n), r (k, n), aux), element axis last
 
 
 def node_dofs(conn):

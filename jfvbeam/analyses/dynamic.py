@@ -36,10 +36,12 @@ from ..state import State, initial_state
 
 __all__ = ["simulate", "Simulation"]
 
-# The step Jacobian takes the beams' element-last kernel at every size (assembly's
-# ``batched_from``): one step is a few hundred small kernels, and the per-element kernel's
-# matrix products are a third of them (P5 / P6 at N = 4-32 take 8-25 % less time per step,
-# benchmarks/README.md "Element-last kernel in the time loop").
+# The time loop takes the beams' element-last kernel at every size (assembly's
+# ``batched_from``) for the step Jacobian, the residual-only iterations and the section
+# update: one step is a few hundred small kernels, and the per-element kernel's matrix
+# products were a third of them (P5 / P6 at N = 4-32: 0.71-0.93x the time per step,
+# benchmarks/probes/step_element_last.py; benchmarks/README.md, "P5 / P6: the
+# element-last kernel in the time loop").
 STEP_BATCHED_MIN_ELEMENTS = 1
 
 
