@@ -171,7 +171,8 @@ def _chunks(n):
 
 
 def takes_batched_path(t: Term, batched_from: int = BATCHED_MIN_ELEMENTS):
-    """Whether :func:`residual_and_jacobian` evaluates ``t`` with its element-last kernel."""
+    """Whether :func:`residual_and_jacobian` (and :func:`residual` given ``batched_from``)
+    evaluate ``t`` with its element-last kernel."""
     return t.batched_jacobian is not None and t.idx.shape[0] >= batched_from
 
 
