@@ -29,7 +29,7 @@ from typing import NamedTuple
 
 import jax.numpy as jnp
 
-from .rotations import G_from_g, rotation_delta_from_g
+from . import small
 
 KINDS = ("ms", "galpha", "trapezoidal", "euler")
 
@@ -79,9 +79,7 @@ class Kinematics(NamedTuple):
 
 def G_inverse(g):
     """``G(g)^-1 = I - 1/2 gx + 1/4 g g^T``."""
-    from .rotations import skew
-
-    return jnp.eye(3) - 0.5 * skew(g) + 0.25 * g[..., :, None] * g[..., None, :]
+    return jnp.eye(3) - 0.5 * small.skew(g) + 0.25 * g[..., :, None] * g[..., None, :]
 
 
 def initial_history(v, w, a, wd):
@@ -129,7 +127,7 @@ def kinematics(kind, q, x_ref, R_ref, hs: History, c: Coefficients) -> Kinematic
     """Kinematics at ``t_{k+1}`` of one node from its unknowns ``q = (u, g)`` and history."""
     u, g = q[:3], q[3:]
     x = x_ref + u
-    R = R_ref + rotation_delta_from_g(g) @ R_ref
+    R = R_ref + small.mm(small.rotation_delta(g), R_ref)
     if kind == "galpha":
         h, be, ga = c.h, c.beta, c.gamma
         aa = (u - h * hs.v - h * h * (0.5 - be) * hs.aa) / (be * h * h)
@@ -138,12 +136,12 @@ def kinematics(kind, q, x_ref, R_ref, hs: History, c: Coefficients) -> Kinematic
         wa = (g - h * hs.w - h * h * (0.5 - be) * hs.wa) / (be * h * h)
         w = hs.w + h * ((1.0 - ga) * hs.wa + ga * wa)
         wd = ((1.0 - c.am) * wa + c.am * hs.wa - c.af * hs.wd) / (1.0 - c.af)
-        g_dot = G_inverse(g) @ w
+        g_dot = small.mv(G_inverse(g), w)
     else:
         v = (u - c.a2 * hs.dx_prev - c.B1 * hs.v - c.B2 * hs.v_prev) / c.B0
         a = (v - c.a1 * hs.v - c.a2 * hs.v_prev - c.B1 * hs.a - c.B2 * hs.a_prev) / c.B0
         g_dot = (g - c.a2 * hs.g_prev - c.B1 * hs.w - c.B2 * hs.gd_prev) / c.B0
-        w = G_from_g(g) @ g_dot
+        w = small.mv(small.G(g), g_dot)
         wd = (w - c.a1 * hs.w - c.a2 * hs.w_prev - c.B1 * hs.wd - c.B2 * hs.wd_prev) / c.B0
     return Kinematics(x, R, v, w, a, wd, g_dot)
 
@@ -163,7 +161,7 @@ def advance_history(kind, q, hs: History, kin: Kinematics, c: Coefficients) -> H
     """History for the next step once the step with unknowns ``q`` (N, 6) converged."""
     g = q[:, 3:]
     aa, wa = algorithmic(kind, q, hs, c)
-    gd_prev = (G_inverse(-g) @ hs.w[..., None])[..., 0]
+    gd_prev = small.mv(G_inverse(-g), hs.w)
     return History(
         v=kin.v, w=kin.w, a=kin.a, wd=kin.wd, aa=aa, wa=wa,
         dx_prev=-q[:, :3], g_prev=-g, gd_prev=gd_prev,

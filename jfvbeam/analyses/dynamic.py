@@ -25,7 +25,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from .. import _config, assembly, banded, integrators, timefunctions
+from .. import _config, assembly, banded, integrators, small, timefunctions
 from ..elements import beam3, inertia, joints, loads
 from ..errors import SolverError, Status
 from ..implicit import implicit_root, least_squares
@@ -147,14 +147,16 @@ def _kin_data(ctx: _Ctx, st: State, hist, conn):
     return st.x[conn], st.R[conn], hist.v[conn], hist.w[conn]
 
 
-def _node_dyn_term(ctx, conn, fn, data, st, hist, with_aux=False):
-    """Term over nodes ``conn`` whose kernel ``fn(q, kin, data)`` needs the kinematics."""
+def _node_dyn_term(ctx, conn, fn, data, st, hist, with_aux=False, fused=True):
+    """Term over nodes ``conn`` whose kernel ``fn(q, kin, data)`` needs the kinematics;
+    ``fused``: the kernel's small products as :mod:`jfvbeam.small`'s multiply-adds."""
     k = conn.shape[1]
 
     def kernel(z, d):
         dd, kd = d
-        q, kin = _local(ctx, z.reshape(k, 6), kd)
-        out = fn(q, kin, dd)
+        with small.products(fused):
+            q, kin = _local(ctx, z.reshape(k, 6), kd)
+            out = fn(q, kin, dd)
         out, aux = out if with_aux else (out, None)
         return out.reshape(-1), aux
 
@@ -252,7 +254,7 @@ def inertia_terms(ctx, model: Model, params: Params, st: State, hist, nodes, bod
             absolute(jax.tree_util.tree_map(lambda a: a[0], kin)), b, grav)[None, :], bodies, st, hist))
     if model.beam_inertia == "consistent":
         terms.append(_node_dyn_term(ctx, model.beam_nodes, lambda q, kin, d: inertia.consistent_forces(
-            absolute(kin), d[0], d[1], grav), (params.beams.offset, vm), st, hist))
+            absolute(kin), d[0], d[1], grav), (params.beams.offset, vm), st, hist, fused=False))
     return terms
 
 

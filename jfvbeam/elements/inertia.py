@@ -29,6 +29,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from .. import small
 from ..rotations import skew
 from .beam3 import XI, element_scope, shape_deriv
 from .loads import QUAD_N, QUAD_W, QUAD_XI
@@ -57,11 +58,12 @@ def to_inertial(kin, frame):
 @_scope
 def body_forces(kin, body: RigidBody, grav):
     """(6,) inertia + gravity force and moment about the node, global frame."""
-    Sg = kin.R @ body.S
-    Jg = kin.R @ body.J @ kin.R.T
+    Sg = small.mv(kin.R, body.S)
+    Jg = small.mm(small.mm(kin.R, body.J), jnp.swapaxes(kin.R, -1, -2))
     m = body.mass
-    F = -(m * kin.a + jnp.cross(kin.wd, Sg) + jnp.cross(kin.w, jnp.cross(kin.w, Sg))) + m * grav
-    M = -(jnp.cross(Sg, kin.a) + Jg @ kin.wd + jnp.cross(kin.w, Jg @ kin.w)) + jnp.cross(Sg, grav)
+    w, wd, cross = kin.w, kin.wd, small.cross
+    F = -(m * kin.a + cross(wd, Sg) + cross(w, cross(w, Sg))) + m * grav
+    M = -(cross(Sg, kin.a) + small.mv(Jg, wd) + cross(w, small.mv(Jg, w))) + cross(Sg, grav)
     return jnp.concatenate([F, M])
 
 
@@ -130,23 +132,24 @@ def lumped_bodies(vm: VolumeMass):
 
 @_scope
 def consistent_forces(kins, offset, vm: VolumeMass, grav):
-    """(3, 6) consistent inertia + gravity forces of one beam on its nodes (paper Eq. 7)."""
+    """(3, 6) consistent inertia + gravity forces of one beam on its nodes (paper Eq. 7).
+    Matrix products, not :mod:`jfvbeam.small`'s multiply-adds: this kernel is bound by its
+    arithmetic (18 tangents of 9 points), where XLA's dot kernels run faster than its loops.
+    The section inertia acts in the node frame (three matrix-vector products per point
+    instead of turning it to the global frame)."""
     f_g = jnp.einsum("kij,kj->ki", kins.R, offset)  # current offsets R_k f_k
     p_nodes = kins.x + f_g
     pdd_nodes = kins.a + jnp.cross(kins.wd, f_g) + jnp.cross(kins.w, jnp.cross(kins.w, f_g))
     N = jnp.asarray(QUAD_N)
-    p = jnp.einsum("vqk,ki->vqi", N, p_nodes)
-    pdd = jnp.einsum("vqk,ki->vqi", N, pdd_nodes)
-    w = jnp.einsum("vqk,ki->vqi", N, kins.w)
-    wd = jnp.einsum("vqk,ki->vqi", N, kins.wd)
-    Rv = kins.R[:, None]  # node frame of each volume
-    cg = jnp.einsum("vqij,vqj->vqi", jnp.broadcast_to(Rv, vm.J_node.shape), vm.c_node)
-    Jg = jnp.einsum("vij,vqjk,vlk->vqil", kins.R, vm.J_node, kins.R)
+    p, pdd, w, wd = (jnp.einsum("vqk,ki->vqi", N, a) for a in (p_nodes, pdd_nodes, kins.w, kins.wd))
+    cg = jnp.einsum("vij,vqj->vqi", kins.R, vm.c_node)
     ac = pdd + jnp.cross(wd, cg) + jnp.cross(w, jnp.cross(w, cg))
     m = vm.w_mass[..., None]
     f = -m * ac + m * grav
-    mu = -jnp.cross(cg, m * ac) - jnp.einsum("vqij,vqj->vqi", Jg, wd) - jnp.cross(w, jnp.einsum("vqij,vqj->vqi", Jg, w))
-    mu = mu + jnp.cross(cg, m * grav)
+    w_n, wd_n = jnp.einsum("vji,vqj->vqi", kins.R, w), jnp.einsum("vji,vqj->vqi", kins.R, wd)
+    Jw, Jwd = jnp.einsum("vqij,vqj->vqi", vm.J_node, w_n), jnp.einsum("vqij,vqj->vqi", vm.J_node, wd_n)
+    mu_J = jnp.einsum("vij,vqj->vqi", kins.R, Jwd + jnp.cross(w_n, Jw))  # J wd + w x J w, node frame
+    mu = -jnp.cross(cg, m * ac) - mu_J + jnp.cross(cg, m * grav)
     arms = p - kins.x[:, None]
     F = jnp.sum(f, 1)
     M = jnp.sum(mu + jnp.cross(arms, f), 1)

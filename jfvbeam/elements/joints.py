@@ -29,8 +29,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from .. import timefunctions
-from ..rotations import _EPS, G_from_g, axial, rotation_delta_from_g, skew
+from .. import small, timefunctions
 from .beam3 import element_scope
 
 _scope = element_scope("jfvbeam.joint")
@@ -68,11 +67,13 @@ class JointData(NamedTuple):
 
 
 def _axis_rotation(k, th):
+    """Rotation by ``th`` about axis ``k`` (3, 3), built element by element."""
     c, s = jnp.cos(th), jnp.sin(th)
-    i, j = (k + 1) % 3, (k + 2) % 3
-    R = jnp.eye(3)
-    R = R.at[i, i].set(c).at[j, j].set(c).at[j, i].set(s).at[i, j].set(-s)
-    return R
+    o, z = jnp.ones_like(c), jnp.zeros_like(c)
+    rows = [[c, -s, z], [s, c, z], [z, z, o]]  # about axis 2; permuted for k
+    perm = [(k + 1) % 3, (k + 2) % 3, k]
+    pos = {p: n for n, p in enumerate(perm)}
+    return jnp.stack([jnp.stack([rows[pos[a]][pos[b]] for b in range(3)]) for a in range(3)])
 
 
 @_scope
@@ -86,13 +87,13 @@ def drive_angle(kind: JointKind, params, t):
 
 def _sides(kind: JointKind, xa, Ra, xb, Rb, d: JointData, theta):
     """Attachment points and joint frames of both sides, and side b's node position."""
-    Pa, Fa = xa + Ra @ d.f_a, Ra @ d.Q_a
+    Pa, Fa = xa + small.mv(Ra, d.f_a), small.mm(Ra, d.Q_a)
     if kind.grounded:
         Pb, Fb, xb = d.f_b, d.Q_b, d.f_b
     else:
-        Pb, Fb = xb + Rb @ d.f_b, Rb @ d.Q_b
+        Pb, Fb = xb + small.mv(Rb, d.f_b), small.mm(Rb, d.Q_b)
     if kind.drive:
-        Fb = Fb @ _axis_rotation(kind.axis, theta)
+        Fb = small.mm(Fb, _axis_rotation(kind.axis, theta))
     return Pa, Fa, Pb, Fb, xb
 
 
@@ -113,17 +114,19 @@ def _axis_pairs(kind: JointKind):
 
 
 def _equations(kind: JointKind, Pa, Fa, Pb, Fb):
-    # whole-array operations rather than scalar picks: fewer operations to compile
+    # multiply-adds of scalar picks (jfvbeam.small): XLA fuses them, where small matrix
+    # products would be kernels of their own
     parts = []
     lock = _locked(kind)
     if lock.size:
-        rel = Fb.T @ (Pa - Pb)
-        parts.append(rel if lock.size == 3 else rel[lock])
+        rel = small.mtv(Fb, Pa - Pb)
+        parts.append(rel if lock.size == 3 else jnp.stack([rel[i] for i in lock]))
     if kind.rot == "all":
-        parts.append(axial(Fb.T @ Fa))
+        C = small.mtm(Fb, Fa)
+        parts.append(0.5 * jnp.stack([C[2, 1] - C[1, 2], C[0, 2] - C[2, 0], C[1, 0] - C[0, 1]]))
     pairs = np.array(_axis_pairs(kind), int).reshape(-1, 2)
     if pairs.size:
-        parts.append(jnp.sum(Fa[:, pairs[:, 0]] * Fb[:, pairs[:, 1]], 0))
+        parts.append(jnp.stack([sum(Fa[r, a] * Fb[r, b] for r in range(3)) for a, b in pairs]))
     return jnp.concatenate(parts)
 
 
@@ -135,18 +138,18 @@ def _rows(kind: JointKind, xa, Pa, Fa, xb, Pb, Fb):
     parts = []
     lock = _locked(kind)
     if lock.size:
-        N = Fb[:, lock].T
+        N = jnp.stack([Fb[:, i] for i in lock])
         ra, rb, dist = Pa - xa, Pb - xb, Pa - Pb
-        # rows n x r as N [r]x (one contraction; jnp.cross picks scalars)
-        parts.append(jnp.concatenate([N, -N @ skew(ra), -N, N @ skew(rb + dist)], 1))
+        # rows n x r as N [r]x
+        parts.append(jnp.concatenate([N, -small.mm(N, small.skew(ra)), -N, small.mm(N, small.skew(rb + dist))], 1))
     Z = jnp.zeros((3, 3))
     if kind.rot == "all":
-        C = Fb.T @ Fa
-        A = 0.5 * (jnp.trace(C) * jnp.eye(3) - C) @ Fb.T
+        C = small.mtm(Fb, Fa)
+        A = 0.5 * small.mm((C[0, 0] + C[1, 1] + C[2, 2]) * jnp.eye(3) - C, Fb.T)
         parts.append(jnp.concatenate([Z, A, Z, -A], 1))
     pairs = np.array(_axis_pairs(kind), int).reshape(-1, 2)
     if pairs.size:
-        c = jnp.einsum("ijk,jp,kp->pi", _EPS, Fa[:, pairs[:, 0]], Fb[:, pairs[:, 1]])  # u x w
+        c = jnp.stack([small.cross(Fa[:, a], Fb[:, b]) for a, b in pairs])  # u x w
         z = Z[: len(pairs)]
         parts.append(jnp.concatenate([z, c, z, -c], 1))
     B = jnp.concatenate(parts, 0)
@@ -188,7 +191,7 @@ def make_kernel(kind: JointKind, t):
 
     def config(q, x_ref, R_ref):
         x = x_ref + q[:3]
-        R = R_ref + rotation_delta_from_g(q[3:]) @ R_ref
+        R = R_ref + small.mm(small.rotation_delta(q[3:]), R_ref)
         return x, R
 
     def rows(q, data):
@@ -202,7 +205,7 @@ def make_kernel(kind: JointKind, t):
     def kernel(z, data):
         q, lam = z[: 6 * nn], z[6 * nn :]
         phi, B = rows(q, data)
-        return jnp.concatenate([B.T @ lam, phi]), None
+        return jnp.concatenate([small.mtv(B, lam), phi]), None
 
     @_scope
     def jacobian(z, data):
@@ -210,14 +213,14 @@ def make_kernel(kind: JointKind, t):
 
         def forces(qq):
             phi, B = rows(qq, data)
-            return B.T @ lam, (phi, B)
+            return small.mtv(B, lam), (phi, B)
 
         K, (phi, B) = jax.jacfwd(forces, has_aux=True)(q)
         BT = jnp.concatenate([blk for i in range(nn) for blk in
-                              (B[:, 6 * i: 6 * i + 3], B[:, 6 * i + 3: 6 * i + 6] @ G_from_g(q[6 * i + 3: 6 * i + 6]))], 1)
+                              (B[:, 6 * i: 6 * i + 3], small.mm(B[:, 6 * i + 3: 6 * i + 6], small.G(q[6 * i + 3: 6 * i + 6])))], 1)
         ne = phi.shape[0]
         J = jnp.concatenate([jnp.concatenate([K, B.T], 1), jnp.concatenate([BT, jnp.zeros((ne, ne))], 1)], 0)
-        return J, jnp.concatenate([B.T @ lam, phi]), None
+        return J, jnp.concatenate([small.mtv(B, lam), phi]), None
 
     return kernel, jacobian
 
