@@ -193,21 +193,28 @@ def p4_summary(t, ur, ut):
                 leadlag_half_p2p_m=float(np.ptp(ut[k]) / 2), leadlag_max_abs_m=float(np.max(np.abs(ut[k]))))
 
 
-def jf_p4(Ns, n_rev):
+def p4_model(N):
+    """P4: P3's beam on a hub spun up about z by a velocity-driven revolute hinge, lumped inertia."""
     import jfvbeam.timefunctions as tf
 
+    c = bd.P3
+    b = jf.ModelBuilder()
+    b.add_node("hub", (0.0, 0.0, 0.0))
+    ids = b.add_beam_line("blade", (0.0, 0.0, 0.0), (c["L"], 0.0, 0.0), N, bd._section(c), first_node="hub")
+    b.add_revolute_hinge("drive", "hub", None, axis=(0.0, 0.0, 1.0),
+                         drive=tf.cosine(0.0, P4["t_spin"], 0.0, P4["omega"]), drive_type="velocity")
+    model, params = b.build(beam_inertia="lumped")
+    return model, params, ids
+
+
+def jf_p4(Ns, n_rev):
     c = bd.P3
     rows = []
     t_end = p4_t_end(n_rev)
     steps = int(round(t_end / P4["dt"]))
     t_end = steps * P4["dt"]
     for N in Ns:
-        b = jf.ModelBuilder()
-        b.add_node("hub", (0.0, 0.0, 0.0))
-        ids = b.add_beam_line("blade", (0.0, 0.0, 0.0), (c["L"], 0.0, 0.0), N, bd._section(c), first_node="hub")
-        b.add_revolute_hinge("drive", "hub", None, axis=(0.0, 0.0, 1.0),
-                             drive=tf.cosine(0.0, P4["t_spin"], 0.0, P4["omega"]), drive_type="velocity")
-        model, params = b.build(beam_inertia="lumped")
+        model, params, ids = p4_model(N)
         se = int(round(P4["out_dt"] / P4["dt"]))
         try:
             res, comp = bd.timed_runs(model, params, t_end, P4["dt"], "ms", [0.6], se)

@@ -11,7 +11,7 @@ Kernels bound by their arithmetic rather than by launches (the consistent beam i
 tangents of 9 quadrature points per beam) run faster with XLA's dot kernels: they trace
 inside ``with small.products(fused=False)``.  Set :data:`FUSED` to ``False`` (before tracing)
 to get plain ``@`` products everywhere, for side-by-side measurements
-(``benchmarks/probes/step_fused_products.py``).
+(``benchmarks/probes/step_ab.py fused``).
 """
 
 from __future__ import annotations

@@ -40,7 +40,7 @@ __all__ = ["simulate", "Simulation"]
 # ``batched_from``) for the step Jacobian, the residual-only iterations and the section
 # update: one step is a few hundred small kernels, and the per-element kernel's matrix
 # products were a third of them (P5 / P6 at N = 4-32: 0.71-0.93x the time per step,
-# benchmarks/probes/step_element_last.py; benchmarks/README.md, "P5 / P6: the
+# benchmarks/probes/step_ab.py element_last; benchmarks/README.md, "P5 / P6: the
 # element-last kernel in the time loop").
 STEP_BATCHED_MIN_ELEMENTS = 1
 

@@ -1,0 +1,73 @@
+"""One switch of the time loop, side by side in one process
+(``python benchmarks/probes/step_ab.py SWITCH [Ns] [rounds] [problems]``, default N = 4,16,
+4 rounds, problems P5,P6): CPU ms per step on one core, best of ``rounds`` runs
+interleaved between the switch's old and new setting.  Switches (read when the loop is
+traced; each variant is traced with its own model, so one process holds both programs):
+
+* ``element_last``: ``dynamic.STEP_BATCHED_MIN_ELEMENTS`` 64 (the per-element beam kernel
+  below 64 beams) / 1 (the element-last kernel at every size; 2026-12-18, session 9);
+* ``fused``: ``small.FUSED`` False (kinematics, rigid-body inertia and joints with ``@``
+  products) / True (broadcast multiply-adds that XLA fuses; session 10).
+
+Problems: P5 and P6 of ``bench_dynamics``, P6c (P6 with consistent beam inertia), P3 (the
+step-loaded cantilever, consistent inertia, generalised-alpha at dt = 2e-3: bench_peers'
+point), P4 (bench_peers' spinning blade, 2.5 s: the spin-up and one revolution).  ``dz`` is
+the largest difference of the trajectories (m)."""
+import os
+import sys
+import time
+
+sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), ".."))
+import _bench_env  # noqa: E402,F401  (one core, settings of the benchmarks)
+
+os.environ.setdefault("JFVBEAM_NO_CACHE", "1")
+import numpy as np  # noqa: E402
+from bench_dynamics import fresh, p3_model, p5_model, p6_model  # noqa: E402
+from bench_peers import p4_model  # noqa: E402
+
+import jfvbeam as jf  # noqa: E402
+from jfvbeam import small  # noqa: E402
+from jfvbeam.analyses import dynamic  # noqa: E402
+
+SWITCHES = {"element_last": (dynamic, "STEP_BATCHED_MIN_ELEMENTS", (64, 1)),
+            "fused": (small, "FUSED", (False, True))}
+PROBLEMS = {"P5": (p5_model, 1.0, 1e-3, "ms"), "P6": (p6_model, 2.0, 1e-3, "ms"),
+            "P6c": (lambda n: p6_model(n, inertia="consistent"), 2.0, 1e-3, "ms"),
+            "P3": (lambda n: p3_model(n, "consistent"), 1.0, 2e-3, "galpha"),
+            "P4": (p4_model, 2.5, 1e-3, "ms")}
+
+
+def main(argv):
+    module, name, variants = SWITCHES[argv[0]]
+    Ns = [int(x) for x in (argv[1] if len(argv) > 1 else "4,16").split(",")]
+    rounds = int(argv[2]) if len(argv) > 2 else 4
+    problems = (argv[3] if len(argv) > 3 else "P5,P6").split(",")
+    default = getattr(module, name)
+    for N in Ns:
+        for prob in problems:
+            mk, t_end, dt, kind = PROBLEMS[prob]
+            run = lambda m, p: jf.simulate(m, fresh(p), t_end, dt, integrator=kind, rho_inf=0.6,  # noqa: E731
+                                           raise_on_failure=False)
+            runs = {}
+            for b in variants:
+                setattr(module, name, b)
+                model, params, _ = mk(N)
+                t0 = time.perf_counter()
+                sim = run(model, params)
+                runs[b] = (model, params, time.perf_counter() - t0, sim)
+            setattr(module, name, default)
+            best = dict.fromkeys(variants, np.inf)
+            for _ in range(rounds):
+                for b in variants:
+                    t = time.process_time()
+                    sim = run(*runs[b][:2])
+                    best[b] = min(best[b], 1e3 * (time.process_time() - t) / int(sim.steps))
+            ref = runs[variants[0]][3].position
+            print(f"{prob} N={N:3d}: " + ", ".join(
+                f"{name}={b}: first call {runs[b][2]:.1f} s, {best[b]:.3f} ms/step, "
+                f"dz {float(np.max(np.abs(runs[b][3].position - ref))):.1e}" for b in variants)
+                + f"; ratio {best[variants[1]] / best[variants[0]]:.2f}", flush=True)
+
+
+if __name__ == "__main__":
+    main(sys.argv[1:])
