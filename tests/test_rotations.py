@@ -248,3 +248,28 @@ def test_batched_shapes():
     f = jax.jit(jax.vmap(rot.rotation_from_g))
     np.testing.assert_allclose(np.asarray(f(jnp.asarray(g.reshape(-1, 3)))), np.asarray(R).reshape(-1, 3, 3),
                                rtol=0, atol=1e-15)
+
+
+def test_small_products_match_numpy():
+    """jfvbeam.small's multiply-add products, skew, cross, R(g) - I and G(g) against numpy
+    (batched, fused and plain), to round-off; ``products`` restores the setting."""
+    from jfvbeam import small
+
+    rng = np.random.default_rng(7)
+    A, B = rng.normal(size=(4, 3, 3)), rng.normal(size=(4, 3, 2))
+    v, w = rng.normal(size=(4, 3)), rng.normal(size=(4, 3))
+    g = 0.7 * rng.normal(size=(4, 3))
+    for fused in (True, False):
+        with small.products(fused):
+            assert small.FUSED == fused
+            np.testing.assert_allclose(small.mv(A, v), np.einsum("nij,nj->ni", A, v), atol=1e-15)
+            np.testing.assert_allclose(small.mtv(A, v), np.einsum("nji,nj->ni", A, v), atol=1e-15)
+            np.testing.assert_allclose(small.mm(A, B), A @ B, atol=1e-15)
+            np.testing.assert_allclose(small.mtm(A, B), np.swapaxes(A, 1, 2) @ B, atol=1e-15)
+            np.testing.assert_allclose(small.mv(small.skew(v), w), np.cross(v, w), atol=1e-15)
+            np.testing.assert_allclose(small.cross(v, w), np.cross(v, w), atol=1e-15)
+            R = np.stack([expm(np.cross(np.eye(3), 2 * np.arctan(np.linalg.norm(x) / 2) * x / np.linalg.norm(x)))
+                          for x in g])
+            np.testing.assert_allclose(np.eye(3) + small.rotation_delta(g), R, atol=1e-14)
+            np.testing.assert_allclose(small.G(g), _rot.G_from_g(g), atol=1e-15)
+    assert small.FUSED
