@@ -241,9 +241,15 @@ def oscillator():
     return build_oscillator()
 
 
+# the runs are compared with the published recurrences to round-off: Newton to 1e-10
+# (simulate's default stops at 1e-8 of the force scale)
+TIGHT_NEWTON = jf.NewtonOptions(rtol=1e-10, xtol=1e-10, max_iter=25, jacobian_reuse=4)
+
+
 def run(oscillator, kind, h, rho=0.6, v0=0.1, n=N_OUT):
     model, params = oscillator
-    sim = jf.simulate(model, with_velocity(model, params, v0), n * h, h, integrator=kind, rho_inf=rho)
+    sim = jf.simulate(model, with_velocity(model, params, v0), n * h, h, integrator=kind, rho_inf=rho,
+                      newton_options=TIGHT_NEWTON)
     i = model.node("tip")
     return sim.time, sim.position[:, i, 0] - L, sim.velocity[:, i, 0], sim
 

@@ -30,10 +30,11 @@ import numpy as np
 import pytest
 
 import jfvbeam as jf
-from test_dynamics_integrators import dominant_frequency, ms_coefficients, true_frequency
+from test_dynamics_integrators import TIGHT_NEWTON, dominant_frequency, ms_coefficients, true_frequency
 
 DATA = os.path.join(os.path.dirname(__file__), "data")
-MBDYN_TOL = 1e-4  # N, "tolerance: 1e-4" in the decks (absolute residual 2-norm)
+MBDYN_TOL = 1e-4  # N, "tolerance: 1e-4" in the decks (absolute residual 2-norm); jfvbeam
+# solves to 1e-10 of its force scale (TIGHT_NEWTON), so the error budget is MBDyn's
 RHO, DT = 0.6, 1e-3
 B0 = ms_coefficients(RHO)[2]
 ROTARY = np.diag([1e-4, 5e-5, 5e-5])
@@ -66,7 +67,7 @@ def p5():
         b.add_force(ids[-1], force=(0.0, 0.0, 3.0), load_id=("tip", N))
         tips[N] = ids[-1]
     model, params = b.build(beam_inertia="lumped")
-    sim = jf.simulate(model, params, 1.0, DT, integrator="ms", rho_inf=RHO)
+    sim = jf.simulate(model, params, 1.0, DT, integrator="ms", rho_inf=RHO, newton_options=TIGHT_NEWTON)
     assert sim.status == jf.Status.SUCCESS
     return sim, tips
 
@@ -83,7 +84,7 @@ def pendulum():
         nodes[N] = (ids[N], ids[-1])  # (mid node, tip node)
     b.set_gravity((0.0, 0.0, -9.81))
     model, params = b.build(beam_inertia="lumped")
-    sim = jf.simulate(model, params, 2.0, DT, integrator="ms", rho_inf=RHO, save_every=2)
+    sim = jf.simulate(model, params, 2.0, DT, integrator="ms", rho_inf=RHO, save_every=2, newton_options=TIGHT_NEWTON)
     assert sim.status == jf.Status.SUCCESS
     return sim, nodes
 

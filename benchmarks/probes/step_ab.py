@@ -7,12 +7,14 @@ traced; each variant is traced with its own model, so one process holds both pro
 * ``element_last``: ``dynamic.STEP_BATCHED_MIN_ELEMENTS`` 64 (the per-element beam kernel
   below 64 beams) / 1 (the element-last kernel at every size; 2026-12-18, session 9);
 * ``fused``: ``small.FUSED`` False (kinematics, rigid-body inertia and joints with ``@``
-  products) / True (broadcast multiply-adds that XLA fuses; session 10).
+  products) / True (broadcast multiply-adds that XLA fuses; session 10);
+* ``newton_tol``: ``simulate``'s Newton tolerances (``rtol`` and ``xtol``) 1e-10 (the
+  default until session 10) / 1e-8 (the default since).
 
 Problems: P5 and P6 of ``bench_dynamics``, P6c (P6 with consistent beam inertia), P3 (the
 step-loaded cantilever, consistent inertia, generalised-alpha at dt = 2e-3: bench_peers'
 point), P4 (bench_peers' spinning blade, 2.5 s: the spin-up and one revolution).  ``dz`` is
-the largest difference of the trajectories (m)."""
+the largest difference of the trajectories (m), ``its`` the Newton iterations per step."""
 import os
 import sys
 import time
@@ -29,8 +31,10 @@ import jfvbeam as jf  # noqa: E402
 from jfvbeam import small  # noqa: E402
 from jfvbeam.analyses import dynamic  # noqa: E402
 
+_tol = lambda t: jf.NewtonOptions(rtol=t, xtol=t, max_iter=25, jacobian_reuse=4)  # noqa: E731
 SWITCHES = {"element_last": (dynamic, "STEP_BATCHED_MIN_ELEMENTS", (64, 1)),
-            "fused": (small, "FUSED", (False, True))}
+            "fused": (small, "FUSED", (False, True)),
+            "newton_tol": (None, "newton_options", (_tol(1e-10), _tol(1e-8)))}  # None: a simulate argument
 PROBLEMS = {"P5": (p5_model, 1.0, 1e-3, "ms"), "P6": (p6_model, 2.0, 1e-3, "ms"),
             "P6c": (lambda n: p6_model(n, inertia="consistent"), 2.0, 1e-3, "ms"),
             "P3": (lambda n: p3_model(n, "consistent"), 1.0, 2e-3, "galpha"),
@@ -42,31 +46,38 @@ def main(argv):
     Ns = [int(x) for x in (argv[1] if len(argv) > 1 else "4,16").split(",")]
     rounds = int(argv[2]) if len(argv) > 2 else 4
     problems = (argv[3] if len(argv) > 3 else "P5,P6").split(",")
-    default = getattr(module, name)
+    default = getattr(module, name) if module else None
+    label = (lambda b: f"{b.rtol:g}") if module is None else str
     for N in Ns:
         for prob in problems:
             mk, t_end, dt, kind = PROBLEMS[prob]
-            run = lambda m, p: jf.simulate(m, fresh(p), t_end, dt, integrator=kind, rho_inf=0.6,  # noqa: E731
-                                           raise_on_failure=False)
+
+            def run(m, p, b):
+                kw = {name: b} if module is None else {}
+                return jf.simulate(m, fresh(p), t_end, dt, integrator=kind, rho_inf=0.6, raise_on_failure=False, **kw)
+
             runs = {}
-            for b in variants:
-                setattr(module, name, b)
+            for i, b in enumerate(variants):
+                if module:
+                    setattr(module, name, b)
                 model, params, _ = mk(N)
                 t0 = time.perf_counter()
-                sim = run(model, params)
-                runs[b] = (model, params, time.perf_counter() - t0, sim)
-            setattr(module, name, default)
-            best = dict.fromkeys(variants, np.inf)
+                sim = run(model, params, b)
+                runs[i] = (model, params, time.perf_counter() - t0, sim)
+            if module:
+                setattr(module, name, default)
+            best = dict.fromkeys(runs, np.inf)
             for _ in range(rounds):
-                for b in variants:
+                for i, b in enumerate(variants):
                     t = time.process_time()
-                    sim = run(*runs[b][:2])
-                    best[b] = min(best[b], 1e3 * (time.process_time() - t) / int(sim.steps))
-            ref = runs[variants[0]][3].position
+                    sim = run(*runs[i][:2], b)
+                    best[i] = min(best[i], 1e3 * (time.process_time() - t) / int(sim.steps))
+            ref = runs[0][3].position
             print(f"{prob} N={N:3d}: " + ", ".join(
-                f"{name}={b}: first call {runs[b][2]:.1f} s, {best[b]:.3f} ms/step, "
-                f"dz {float(np.max(np.abs(runs[b][3].position - ref))):.1e}" for b in variants)
-                + f"; ratio {best[variants[1]] / best[variants[0]]:.2f}", flush=True)
+                f"{name}={label(b)}: first call {runs[i][2]:.1f} s, {best[i]:.3f} ms/step, "
+                f"its {float(np.sum(runs[i][3].iterations)) / int(runs[i][3].steps):.2f}, "
+                f"dz {float(np.max(np.abs(runs[i][3].position - ref))):.1e}" for i, b in enumerate(variants))
+                + f"; ratio {best[1] / best[0]:.2f}", flush=True)
 
 
 if __name__ == "__main__":

@@ -887,7 +887,7 @@ def trajectory(model: Model, params: Params, t_end: float, dt: float, *, integra
 
 def simulate(model: Model, params: Params, t_end: float, dt: float, *, integrator: str = "ms", rho_inf: float = 0.6,
              save_every: int = 1, max_cuts: int = 6,
-             newton_options: NewtonOptions = NewtonOptions(xtol=1e-10, max_iter=25, jacobian_reuse=4),
+             newton_options: NewtonOptions = NewtonOptions(rtol=1e-8, xtol=1e-8, max_iter=25, jacobian_reuse=4),
              progress: bool = False, raise_on_failure: bool = True, state: State | None = None,
              restart: Restart | None = None, error_tol: float | None = None) -> Simulation:
     """Integrate the model from its initial state to ``t_end`` (s) with step ``dt`` (s).
@@ -897,9 +897,14 @@ def simulate(model: Model, params: Params, t_end: float, dt: float, *, integrato
     radius (ms, galpha).  Outputs every ``save_every`` steps.  Newton refreshes the Jacobian
     every ``newton_options.jacobian_reuse`` iterations (default 4: modified Newton, which
     with the Taylor predictor converges in about two iterations per step at the cost of one
-    Jacobian; use 1 for full Newton).  On a Newton failure the
-    step is halved up to ``max_cuts`` times; then :class:`SolverError` states the time and
-    step (or, with ``raise_on_failure=False``, the partial history is returned).
+    Jacobian; use 1 for full Newton).  A step has converged when its scaled residual
+    (forces over the larger of the applied loads and the weight of the model's mass under
+    1 g) or its scaled update (displacements over the model size, rotation parameters) is
+    below 1e-8: tighter tolerances only polish round-off, at a third more iterations on the
+    P3 cantilever (``benchmarks/README.md``; MBDyn's P5 / P6 decks stop at 1e-4 N).  On a
+    Newton failure the step is halved up to ``max_cuts`` times; then :class:`SolverError`
+    states the time and step (or, with ``raise_on_failure=False``, the partial history is
+    returned).
 
     ``error_tol`` (e.g. 1e-2; default ``None``: off): also reject and halve a converged
     step whose local error estimate (corrector minus Taylor predictor, relative to the
