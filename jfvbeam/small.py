@@ -1,11 +1,12 @@
-"""Products of 3-vectors and 3x3 matrices written as broadcast multiply-adds.
+"""Products of small matrices and vectors (3x3 frames, a joint's few rows) written as
+broadcast multiply-adds.
 
 On CPU, XLA runs every matrix product (``@``, ``einsum``) as a kernel of its own, however
 small, while it fuses element-wise arithmetic into a few loop kernels.  Inside a time step
 of a small model, the launches are what costs: the kernels of the step (kinematics,
 rigid-body inertia, joints) use these helpers, so that their residuals and ``jacfwd``
-Jacobians compile to fused loops.  All act on the last axes (``(..., 3)`` vectors,
-``(..., 3, 3)`` matrices) and broadcast over the leading ones.
+Jacobians compile to fused loops.  All act on the last axes (``(..., m)`` vectors,
+``(..., n, m)`` matrices) and broadcast over the leading ones.
 
 Kernels bound by their arithmetic rather than by launches (the consistent beam inertia, 18
 tangents of 9 quadrature points per beam) run faster with XLA's dot kernels: they trace
