@@ -509,8 +509,8 @@ def _build_run(model: Model, kind: str, opts: NewtonOptions, save_every: int, n_
                 ok = ok & accurate
             q, kin, sec, reac, viol = post(params, cr.st, cr.hist, c, t_new, res.q)
             new_st = State(
-                x=cr.st.x + q[:, :3],
-                R=cr.st.R + jax.vmap(rotation_delta_from_g)(q[:, 3:]) @ cr.st.R,
+                x=kin.x,  # the configuration the converged iteration's kernels saw
+                R=kin.R,
                 sec_R=sec.R if sec is not None else cr.st.sec_R,
                 sec_eps=sec.psi[..., :3] if sec is not None else cr.st.sec_eps,
                 sec_kap=sec.psi[..., 3:] if sec is not None else cr.st.sec_kap,
