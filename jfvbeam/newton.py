@@ -12,7 +12,11 @@ Each linear solve is equilibrated: rows, then columns, of the Jacobian are scale
 largest entry before the LU factorisation.  This is what keeps stiffness ratios of 1e5
 (shear against bending) and index-3 constraint blocks at small time steps (mass / h^2
 against O(1) constraint gradients) well conditioned.  With ``jacobian_reuse = k > 1`` the
-factorisation is refreshed only every k iterations (modified Newton).
+factorisation is refreshed only every k iterations (modified Newton), and at once after an
+iteration whose scaled residual fell by less than half (:data:`CONTRACTION`).  A caller that
+solves a sequence of nearby systems (the time loop) may pass the factorisation of the last
+one (``start``) and get the final one back (:attr:`NewtonResult.factorization`), so that the
+k iterations are counted across the calls.
 """
 
 from __future__ import annotations
@@ -34,6 +38,19 @@ class NewtonOptions(NamedTuple):
     max_iter: int = 30
     jacobian_reuse: int = 1
     linear_solver: str = "auto"  # "dense", "banded" (block tridiagonal, jfvbeam.banded) or "auto"
+    keep_across_steps: bool = False  # time loop: carry the factorisation from step to step
+
+
+# Modified Newton (reused factors).  The error left after an update ``dq`` is estimated as
+# theta / (1 - theta) |dq|, theta the ratio of the last two updates but at least
+# MIN_CONTRACTION: a single ratio, measured right after a fresh factorisation or from the
+# predictor's update, understates the contraction (benchmarks/README.md, "Jacobian kept
+# across steps").  Factors are refreshed after an iteration whose residual or update shrank
+# by less than CONTRACTION, and handed to the next call (``start``) only if no iteration with
+# them contracted by less than KEEP_CONTRACTION.
+MIN_CONTRACTION = 0.3
+CONTRACTION = 0.5
+KEEP_CONTRACTION = 0.05
 
 
 class NewtonResult(NamedTuple):
@@ -42,6 +59,16 @@ class NewtonResult(NamedTuple):
     status: jnp.ndarray
     residual_norm: jnp.ndarray  # scaled inf-norm of the last evaluated residual
     update_norm: jnp.ndarray
+    factorization: object = None  # (factors, age, fit for the next call): only with a ``start``
+    jacobians: jnp.ndarray = None  # Jacobians evaluated (and factorised)
+
+
+def placeholder_factorization(n_free: int, plan=None):
+    """Factors of the identity, of the structure :func:`newton` uses for ``n_free`` unknowns
+    (dense) or ``plan`` (banded): the ``start`` of a sequence with no factorisation yet."""
+    if plan is not None:
+        return banded.factor(banded.identity(plan))
+    return jsl.lu_factor(jnp.eye(n_free)), jnp.ones(n_free), jnp.ones(n_free)
 
 
 def dof_weights(n_nodes, force_scale, length_scale, n_multipliers=0):
@@ -69,10 +96,18 @@ def solve_equilibrated(A, b):
     return dc * jnp.linalg.solve(A * dr[:, None] * dc[None, :], dr * b)
 
 
-def newton(rj, q0, free: np.ndarray, wr, wq, opts: NewtonOptions, r_only=None, plan=None):
+def newton(rj, q0, free: np.ndarray, wr, wq, opts: NewtonOptions, r_only=None, plan=None, start=None, wm=None):
     """Solve ``r(q) = 0`` on the ``free`` unknowns. ``rj(q) -> (r, J)`` (flat or (N, 6) ``q``);
-    ``J`` dense (n, n), or the bands of a :class:`~jfvbeam.banded.BandedPlan` ``plan``."""
+    ``J`` dense (n, n), or the bands of a :class:`~jfvbeam.banded.BandedPlan` ``plan``.
+    ``start = (factors, age, valid)``: a factorisation from an earlier solve (of the
+    :func:`placeholder_factorization` structure), the iterations already made with it, and
+    whether it may be used (else the first iteration refreshes it).  ``wm``: the unknowns'
+    weights in the error estimate of iterations with reused factors (default ``wq``).  A
+    full Newton step settles the multipliers with the configuration; a reused factorisation
+    does not, and their error feeds back into the next steps: the time loop weights them
+    by the inverse force scale."""
     shape = q0.shape
+    wm = wq[free] if wm is None else wm[free]
     wr, wq = wr[free], wq[free]
     n = len(free)
     reuse = int(opts.jacobian_reuse)
@@ -95,7 +130,8 @@ def newton(rj, q0, free: np.ndarray, wr, wq, opts: NewtonOptions, r_only=None, p
         return jnp.logical_not(c[2]) & (c[1] < opts.max_iter)
 
     def body(c):
-        q, it, done, status, rn, un, fac = c
+        q, it, done, status, rn_prev, um_prev, fac, age, stale, theta_max, n_jac = c
+        refresh = jnp.bool_(True)
         if reuse > 1:
             def fresh(q):
                 r, J = rj(q)
@@ -104,7 +140,9 @@ def newton(rj, q0, free: np.ndarray, wr, wq, opts: NewtonOptions, r_only=None, p
             def old(q):
                 return r_only(q), fac
 
-            r, fac = jax.lax.cond(it % reuse == 0, fresh, old, q)
+            refresh = stale | (age >= reuse)
+            r, fac = jax.lax.cond(refresh, fresh, old, q)
+            age = jnp.where(refresh, 1, age + 1)
         else:
             r, J = rj(q)
             fac = factor(J)
@@ -115,14 +153,37 @@ def newton(rj, q0, free: np.ndarray, wr, wq, opts: NewtonOptions, r_only=None, p
         dq = jnp.where(res_ok, 0.0, dq)
         un = jnp.max(jnp.abs(dq * wq), initial=0.0)
         finite = jnp.isfinite(rn) & jnp.isfinite(un)
+        if reuse > 1:
+            # with reused factors the iteration contracts linearly, by theta = um / um_prev
+            # (unknown in a call's first iteration): xtol bounds the estimated error left
+            # after this update.  A poor contraction of the residual or of the update
+            # condemns the factors; an update larger than the last one (divergence) is not
+            # even taken, and the next iteration refreshes at q.
+            um = jnp.max(jnp.abs(dq * wm), initial=0.0)
+            known = ~refresh & (it > 0)  # theta measures the reused factors
+            theta = jnp.where(known, um / jnp.where(um_prev > 0, um_prev, jnp.inf), 0.0)
+            th = jnp.maximum(theta, MIN_CONTRACTION)
+            err = jnp.where(refresh, un, jnp.where(known & (th < 1), th / (1 - th), jnp.inf) * um)
+            conv = finite & (res_ok | (err <= opts.xtol))
+            judged = known & ~conv
+            stale = judged & ((rn > CONTRACTION * rn_prev) | (theta > CONTRACTION))
+            dq = jnp.where(judged & (theta > 1), 0.0, dq)
+            theta_max = jnp.maximum(theta_max, jnp.where(res_ok, 0.0, theta))
+        else:
+            conv = finite & (res_ok | (un <= opts.xtol))
         q_new = q.reshape(-1).at[free].add(jnp.where(finite, dq, 0.0)).reshape(shape)
-        conv = finite & (res_ok | (un <= opts.xtol))
         status = jnp.where(finite, Status.SUCCESS, Status.NONFINITE).astype(jnp.int32)
-        return q_new, it + 1, conv | ~finite, status, rn, un, fac
+        return (q_new, it + 1, conv | ~finite, status, rn, um if reuse > 1 else un, fac, age, stale, theta_max,
+                n_jac + refresh.astype(jnp.int32))
 
-    fac0 = banded.factor(banded.identity(plan)) if plan is not None else (jsl.lu_factor(jnp.eye(n)), jnp.ones(n),
-                                                                           jnp.ones(n))
-    init = (q0, jnp.int32(0), jnp.bool_(False), jnp.int32(Status.SUCCESS), jnp.inf, jnp.inf, fac0)
-    q, it, done, status, rn, un, _ = jax.lax.while_loop(cond, body, init)
+    if start is None:
+        fac0, age0, valid0 = placeholder_factorization(n, plan), 0, False
+    else:
+        fac0, age0, valid0 = start
+    init = (q0, jnp.int32(0), jnp.bool_(False), jnp.int32(Status.SUCCESS), jnp.inf, jnp.inf, fac0,
+            jnp.asarray(age0, jnp.int32), ~jnp.asarray(valid0), jnp.zeros(()), jnp.int32(0))
+    q, it, done, status, rn, un, fac, age, _, theta_max, n_jac = jax.lax.while_loop(cond, body, init)
     status = jnp.where(done, status, Status.MAX_ITERATIONS).astype(jnp.int32)
-    return NewtonResult(q, it, status, rn, un)
+    # the factors serve the next call while their contraction stayed fast
+    keep = (status == Status.SUCCESS) & (theta_max <= KEEP_CONTRACTION)
+    return NewtonResult(q, it, status, rn, un, None if start is None else (fac, age, keep), n_jac)

@@ -28,6 +28,12 @@ from scipy.special import ellipk
 
 import jfvbeam as jf
 
+# the tests check properties of the discrete solution to round-off (energy conserved
+# exactly, the planar motion an exact solution): Newton to 1e-10, a fresh Jacobian at each
+# step (simulate's default keeps it across steps and stops at 1e-8:
+# test_kept_jacobian_against_full_newton)
+from test_dynamics_integrators import TIGHT_NEWTON  # noqa: E402
+
 M, LEN, G = 1.0, 1.0, 9.81
 EPS = 1e-3 * M * LEN**2  # rod-axis inertia scale (kg m^2)
 J_CM = np.diag([2 * EPS, EPS, EPS])
@@ -65,7 +71,7 @@ def run(pendulums, kind, rho, div):
     if key not in _runs:
         model, params = pendulums
         dt = T_EXACT / div
-        sim = jf.simulate(model, params, N_STEPS * dt, dt, integrator=kind, rho_inf=rho)
+        sim = jf.simulate(model, params, N_STEPS * dt, dt, integrator=kind, rho_inf=rho, newton_options=TIGHT_NEWTON)
         assert sim.status == jf.Status.SUCCESS
         _runs[key] = sim
     return _runs[key]

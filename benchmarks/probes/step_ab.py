@@ -9,11 +9,14 @@ traced; each variant is traced with its own model, so one process holds both pro
 * ``fused``: ``small.FUSED`` False (kinematics, rigid-body inertia and joints with ``@``
   products) / True (broadcast multiply-adds that XLA fuses; session 10);
 * ``newton_tol``: ``simulate``'s Newton tolerances (``rtol`` and ``xtol``) 1e-10 (the
-  default until session 10) / 1e-8 (the default since).
+  default until session 10) / 1e-8 (the default since);
+* ``keep_jacobian``: ``NewtonOptions.keep_across_steps`` False (a fresh factorisation at
+  each step's first iteration) / True (the factorisation carried from step to step, refreshed
+  every 4 iterations or after a poor contraction; session 11).
 
 Problems: P5 and P6 of ``bench_dynamics``, P6c (P6 with consistent beam inertia), P3 (the
 step-loaded cantilever, consistent inertia, generalised-alpha at dt = 2e-3: bench_peers'
-point), P4 (bench_peers' spinning blade, 2.5 s: the spin-up and one revolution).  ``dz`` is
+point), P3l (P3 with lumped inertia, ms at dt = 1e-3: bench_peers' robust points), P4 (bench_peers' spinning blade, 2.5 s: the spin-up and one revolution).  ``dz`` is
 the largest difference of the trajectories (m), ``its`` the Newton iterations per step."""
 import os
 import sys
@@ -34,10 +37,12 @@ from jfvbeam.analyses import dynamic  # noqa: E402
 _tol = lambda t: jf.NewtonOptions(rtol=t, xtol=t, max_iter=25, jacobian_reuse=4)  # noqa: E731
 SWITCHES = {"element_last": (dynamic, "STEP_BATCHED_MIN_ELEMENTS", (64, 1)),
             "fused": (small, "FUSED", (False, True)),
-            "newton_tol": (None, "newton_options", (_tol(1e-10), _tol(1e-8)))}  # None: a simulate argument
+            "newton_tol": (None, "newton_options", (_tol(1e-10), _tol(1e-8))),  # None: a simulate argument
+            "keep_jacobian": (None, "newton_options", (_tol(1e-8), _tol(1e-8)._replace(keep_across_steps=True)))}
 PROBLEMS = {"P5": (p5_model, 1.0, 1e-3, "ms"), "P6": (p6_model, 2.0, 1e-3, "ms"),
             "P6c": (lambda n: p6_model(n, inertia="consistent"), 2.0, 1e-3, "ms"),
             "P3": (lambda n: p3_model(n, "consistent"), 1.0, 2e-3, "galpha"),
+            "P3l": (lambda n: p3_model(n, "lumped"), 1.0, 1e-3, "ms"),
             "P4": (p4_model, 2.5, 1e-3, "ms")}
 
 
@@ -47,7 +52,7 @@ def main(argv):
     rounds = int(argv[2]) if len(argv) > 2 else 4
     problems = (argv[3] if len(argv) > 3 else "P5,P6").split(",")
     default = getattr(module, name) if module else None
-    label = (lambda b: f"{b.rtol:g}") if module is None else str
+    label = (lambda b: f"{b.rtol:g}{' kept' if b.keep_across_steps else ''}") if module is None else str
     for N in Ns:
         for prob in problems:
             mk, t_end, dt, kind = PROBLEMS[prob]

@@ -30,7 +30,7 @@ from ..elements import beam3, inertia, joints, loads
 from ..errors import SolverError, Status
 from ..implicit import implicit_root, least_squares
 from ..model import LoadParams, Model, Params
-from ..newton import NewtonOptions, NewtonResult, dof_weights, equilibrate, newton
+from ..newton import NewtonOptions, NewtonResult, dof_weights, equilibrate, newton, placeholder_factorization
 from ..rotations import rotation_delta_from_g
 from ..state import State, initial_state
 
@@ -357,6 +357,9 @@ class _Carry(NamedTuple):
     reactions: jnp.ndarray
     violation: jnp.ndarray
     h_next: jnp.ndarray  # step to try next (error control: kept across output steps)
+    jacobians: jnp.ndarray  # Newton Jacobians evaluated so far
+    jac: tuple | None = None  # (factors, age, valid, coefficients): the Newton factorisation
+    # carried from step to step (``NewtonOptions.keep_across_steps``), else None
 
 
 class Outputs(NamedTuple):
@@ -463,12 +466,15 @@ def _build_run(model: Model, kind: str, opts: NewtonOptions, save_every: int, n_
         terms, dead = equations(*theta)
         return rj_of(terms, dead)[0](z)[1]
 
-    def _solve(theta, z0):
+    def _solve(theta, z0_start):
         bundle, _, _, _, t = theta
+        z0, start = z0_start
         rj, r_only = rj_of(*equations(*theta))
-        wr, wq = dof_weights(N, jnp.maximum(force_scale_dyn(bundle, t), 1e-12), L, nm)
-        res = newton(rj, z0, free, wr, wq, opts, r_only, plan)
-        return res.q, (res.status, res.iterations, res.residual_norm)
+        F = jnp.maximum(force_scale_dyn(bundle, t), 1e-12)
+        wr, wq = dof_weights(N, F, L, nm)
+        wm = wq.at[6 * N:].set(1.0 / F)  # multipliers (N, N m) in the reused-factor error
+        res = newton(rj, z0, free, wr, wq, opts, r_only, plan, start, wm)
+        return res.q, (res.status, res.iterations, res.residual_norm, res.factorization, res.jacobians)
 
     solve_step = implicit_root(_residual, _jacobian, _solve, free, plan)
     error_weights = dof_weights(N, 1.0, L)[1][: 6 * N]  # Newton's unknown scaling (x / L, g)
@@ -498,8 +504,13 @@ def _build_run(model: Model, kind: str, opts: NewtonOptions, save_every: int, n_
                                                    hh * hs.w + 0.5 * hh * hh * hs.wd], -1).reshape(-1),
                                   cr.z[6 * N:]])
             z0 = jnp.zeros(nz).at[free].set(z0[free])
-            zq, (r_status, r_iters, r_norm) = solve_step((params, cr.st, cr.hist, c, t_new),
-                                                         jax.lax.stop_gradient(z0))
+            start, cv = None, None
+            if cr.jac is not None:  # the last step's factors serve while the coefficients match
+                fac, age, valid, c_old = cr.jac
+                cv = _coefficient_vector(c)
+                start = (fac, age, valid & jnp.all(jnp.abs(cv - c_old) <= 1e-6 * jnp.abs(cv)))
+            zq, (r_status, r_iters, r_norm, fac_new, n_jac) = solve_step((params, cr.st, cr.hist, c, t_new),
+                                                                  jax.lax.stop_gradient((z0, start)))
             res = NewtonResult(zq, r_iters, r_status, r_norm, jnp.zeros(()))
             ok = res.status == Status.SUCCESS
             if error_control:
@@ -520,8 +531,12 @@ def _build_run(model: Model, kind: str, opts: NewtonOptions, save_every: int, n_
             new = _Carry(new_st, new_hist, res.q, t_new, hh, jnp.bool_(False), cr.status,
                          cr.iters + res.iterations, cr.steps + 1, cr.cuts, res.residual_norm,
                          sec.theta if sec is not None else cr.theta,
-                         sec.theta_local if sec is not None else cr.theta_local, reac, viol, cr.h_next)
-            failed = cr._replace(iters=cr.iters + res.iterations, cuts=cr.cuts + 1, resnorm=res.residual_norm)
+                         sec.theta_local if sec is not None else cr.theta_local, reac, viol, cr.h_next,
+                         cr.jacobians + n_jac, None if cr.jac is None else (*fac_new, cv))
+            failed = cr._replace(iters=cr.iters + res.iterations, cuts=cr.cuts + 1, resnorm=res.residual_norm,
+                                 jacobians=cr.jacobians + n_jac)
+            if cr.jac is not None:  # the retry starts from fresh factors
+                failed = failed._replace(jac=(*cr.jac[:2], jnp.bool_(False), cr.jac[3]))
             cr2 = jax.tree_util.tree_map(lambda a, b: jnp.where(ok, a, b), new, failed)
             grow = 2.0 * h_try
             if error_control:  # the estimate scales with h^3: double only when 8 err fits
@@ -689,7 +704,9 @@ class Simulation:
     ``section_force_local`` / ``section_moment_local`` in the section frames;
     ``reactions`` (T, n_joints, 6): force and moment each joint exerts on its node a;
     ``kinetic_energy``, ``strain_energy``, ``potential_energy`` (J); ``violation``: largest
-    constraint residual; ``iterations``: Newton iterations per output interval.
+    constraint residual; ``iterations``: Newton iterations per output interval;
+    ``jacobians``: Newton Jacobians evaluated and factorised in the whole run (fewer than the
+    steps when the factorisation is kept across steps).
     """
 
     model: Model
@@ -712,6 +729,7 @@ class Simulation:
     steps: int
     cuts: int
     joint_ids: tuple
+    jacobians: int = 0
     restart: Restart | None = None  # the final integration state, to continue the run
 
     def node(self, node_id):
@@ -784,10 +802,32 @@ def _check_run(integrator, dt, rho_inf, t_end, save_every):
     return n_steps, -(-n_steps // int(save_every))
 
 
-def _initial_carry(model, integrator, params, st0, h):
+def _coefficient_vector(c: integrators.Coefficients):
+    return jnp.stack([jnp.asarray(x, jnp.float64) for x in c])
+
+
+def kept_factorization(model: Model, opts: NewtonOptions) -> str:
+    """Which Newton factorisation the time loop carries from step to step: "" (none: full
+    Newton, or ``keep_across_steps`` off), "dense" or "banded"."""
+    if not (opts.keep_across_steps and opts.jacobian_reuse > 1):
+        return ""
+    return "dense" if banded.choose(model, opts.linear_solver) is None else "banded"
+
+
+def _jac_start(model: Model, kept: str):
+    """The carried factorisation before the first step: placeholder factors, not valid."""
+    if not kept:
+        return None
+    plan = banded.choose(model, kept)
+    n_coef = len(integrators.Coefficients._fields)
+    return (placeholder_factorization(len(model.free_dofs), plan), jnp.int32(0), jnp.bool_(False),
+            jnp.zeros(n_coef))
+
+
+def _initial_carry(model, integrator, params, st0, h, kept=""):
     st, hist, z, out0 = _initial(model, integrator, params, st0)
     return _Carry(st, hist, z, jnp.zeros(()), h, jnp.bool_(True), jnp.int32(0), jnp.int32(0),
-                  jnp.int32(0), jnp.int32(0), jnp.zeros(()), *out0, h)
+                  jnp.int32(0), jnp.int32(0), jnp.zeros(()), *out0, h, jnp.int32(0), _jac_start(model, kept))
 
 
 @dataclass(frozen=True)
@@ -803,6 +843,7 @@ class Restart:
     dt: float
     integrator: str
     rho_inf: float
+    factorization: str = ""  # the carried Newton factorisation (:func:`kept_factorization`)
 
     @property
     def time(self):
@@ -811,7 +852,8 @@ class Restart:
     def save(self, path):
         leaves = jax.tree_util.tree_flatten_with_path(self.carry)[0]
         arrays = {f"carry{jax.tree_util.keystr(k)}": np.asarray(v) for k, v in leaves}
-        np.savez(path, **arrays, _step=self.step, _dt=self.dt, _integrator=self.integrator, _rho_inf=self.rho_inf)
+        np.savez(path, **arrays, _step=self.step, _dt=self.dt, _integrator=self.integrator, _rho_inf=self.rho_inf,
+                 _factorization=self.factorization)
 
     @classmethod
     def load(cls, path, model: Model, params: Params):
@@ -819,7 +861,8 @@ class Restart:
         with np.load(path) as f:
             data = dict(f)
         integ = str(data.pop("_integrator"))
-        template = jax.eval_shape(lambda p: _initial_carry(model, integ, p, initial_state(p), jnp.float64(1.0)),
+        kept = str(data.pop("_factorization", ""))
+        template = jax.eval_shape(lambda p: _initial_carry(model, integ, p, initial_state(p), jnp.float64(1.0), kept),
                                   params)
         paths, treedef = jax.tree_util.tree_flatten_with_path(template)
         leaves = []
@@ -829,7 +872,7 @@ class Restart:
                 raise ValueError(f"restart file {path}: {name} missing or of the wrong shape for this model")
             leaves.append(jnp.asarray(data[name], dtype=spec.dtype))
         carry = jax.tree_util.tree_unflatten(treedef, leaves)
-        return cls(carry, int(data["_step"]), float(data["_dt"]), integ, float(data["_rho_inf"]))
+        return cls(carry, int(data["_step"]), float(data["_dt"]), integ, float(data["_rho_inf"]), kept)
 
 
 def output_bucket(n_out: int) -> int:
@@ -848,8 +891,10 @@ def _runner(model, integrator, newton_options, save_every, n_out, n_steps, max_c
     run = _build_run(model, integrator, newton_options, save_every, n_out, n_steps, max_cuts, progress,
                      differentiable, checkpoint, error_control)
 
+    kept = kept_factorization(model, newton_options)
+
     def go(params, st0, h, rho):
-        return run(params, _initial_carry(model, integrator, params, st0, h), h, rho)
+        return run(params, _initial_carry(model, integrator, params, st0, h, kept), h, rho)
 
     go.resume = run  # (params, carry, h, rho, k0): continue from a saved carry
     return go
@@ -887,21 +932,27 @@ def trajectory(model: Model, params: Params, t_end: float, dt: float, *, integra
 
 def simulate(model: Model, params: Params, t_end: float, dt: float, *, integrator: str = "ms", rho_inf: float = 0.6,
              save_every: int = 1, max_cuts: int = 6,
-             newton_options: NewtonOptions = NewtonOptions(rtol=1e-8, xtol=1e-8, max_iter=25, jacobian_reuse=4),
+             newton_options: NewtonOptions = NewtonOptions(rtol=1e-8, xtol=1e-8, max_iter=25, jacobian_reuse=12,
+                                                           keep_across_steps=True),
              progress: bool = False, raise_on_failure: bool = True, state: State | None = None,
              restart: Restart | None = None, error_tol: float | None = None) -> Simulation:
     """Integrate the model from its initial state to ``t_end`` (s) with step ``dt`` (s).
 
     ``integrator``: "ms" (MBDyn's two-step method, default), "galpha" (generalised-alpha,
     Arnold-Bruls), "trapezoidal" or "euler"; ``rho_inf`` in [0, 1] the asymptotic spectral
-    radius (ms, galpha).  Outputs every ``save_every`` steps.  Newton refreshes the Jacobian
-    every ``newton_options.jacobian_reuse`` iterations (default 4: modified Newton, which
-    with the Taylor predictor converges in about two iterations per step at the cost of one
-    Jacobian; use 1 for full Newton).  A step has converged when its scaled residual
-    (forces over the larger of the applied loads and the weight of the model's mass under
-    1 g) or its scaled update (displacements over the model size, rotation parameters) is
-    below 1e-8: tighter tolerances only polish round-off, at a third more iterations on the
-    P3 cantilever (``benchmarks/README.md``; MBDyn's P5 / P6 decks stop at 1e-4 N).  On a
+    radius (ms, galpha).  Outputs every ``save_every`` steps.
+
+    Newton (default: modified Newton, as MBDyn's): the factorised Jacobian is carried from
+    step to step (``keep_across_steps``) and refreshed after ``jacobian_reuse`` = 12
+    iterations with it, after an iteration that contracted by less than half, when the
+    step size changes, or when the last step contracted slowly; ``Simulation.jacobians``
+    counts them (``jacobian_reuse=1``: full Newton).  A step has converged when its scaled
+    residual (forces over the larger of the applied loads and the weight of the model's
+    mass under 1 g) is below ``rtol`` = 1e-8, or when its scaled update (displacements over
+    the model size, rotation parameters and, with reused factors, multipliers over the force
+    scale) is, for a fresh Jacobian, or its estimated remaining error, for reused ones, is
+    below ``xtol`` = 1e-8 (``benchmarks/README.md``, "Jacobian kept across steps"; MBDyn's
+    P5 / P6 decks stop at 1e-4 N).  On a
     Newton failure the step is halved up to ``max_cuts`` times; then :class:`SolverError`
     states the time and step (or, with ``raise_on_failure=False``, the partial history is
     returned).
@@ -943,8 +994,9 @@ def simulate(model: Model, params: Params, t_end: float, dt: float, *, integrato
 
     # two programs: the consistent start (initial accelerations and multipliers), compiled
     # once per model and integrator whatever the run's length, and the stepping loop
-    init = model.cached(("dynamic-initial", integrator),
-                        lambda mv: _config.jit(lambda p, s, h: _initial_carry(mv, integrator, p, s, h)))
+    kept = kept_factorization(model, newton_options)
+    init = model.cached(("dynamic-initial", integrator, kept),
+                        lambda mv: _config.jit(lambda p, s, h: _initial_carry(mv, integrator, p, s, h, kept)))
 
     def build(mv):
         go = _runner(mv, integrator, newton_options, int(save_every), n_out_b, n_out_b * int(save_every),
@@ -957,6 +1009,8 @@ def simulate(model: Model, params: Params, t_end: float, dt: float, *, integrato
         carry0, k0 = fns[0](params, st0, jnp.float64(dt)), 0
     else:
         carry0, k0 = restart.carry, restart.step
+        if restart.factorization != kept:  # another linear solver or Newton method: fresh factors
+            carry0 = carry0._replace(jac=_jac_start(model, kept))
     tol = jnp.float64(error_tol if control else jnp.inf)
     carry, outs = fns[1](params, carry0, jnp.float64(dt), jnp.float64(rho_inf), jnp.int32(k0), tol,
                          jnp.int32(n_steps))
@@ -980,7 +1034,7 @@ def simulate(model: Model, params: Params, t_end: float, dt: float, *, integrato
         section_force_local=tl[keep][..., :3], section_moment_local=tl[keep][..., 3:], reactions=o.reactions[keep],
         kinetic_energy=o.kinetic[keep], strain_energy=o.strain[keep], potential_energy=o.potential[keep],
         violation=o.violation[keep], iterations=o.iterations[keep], status=status, steps=int(carry.steps),
-        cuts=int(carry.cuts), joint_ids=jids,
+        cuts=int(carry.cuts), joint_ids=jids, jacobians=int(carry.jacobians),
         restart=Restart(jax.tree_util.tree_map(np.asarray, carry), int(round(float(carry.t) / dt)), float(dt),
-                        integrator, float(rho_inf)),
+                        integrator, float(rho_inf), kept),
     )

@@ -1,0 +1,85 @@
+"""The time loop's modified Newton: the factorised Jacobian kept from step to step.
+
+``simulate``'s default carries the factors across steps, refreshes them when an iteration
+contracts poorly, and stops when the estimated remaining error (update x theta / (1 -
+theta), multipliers included) is below ``xtol`` = 1e-8.  The reference is the same
+discrete equations solved by full Newton (a fresh Jacobian every iteration) to 1e-12: the
+two must agree to the accumulated tolerance, ``steps x xtol`` of the model size, and the
+kept factors must actually be kept (far fewer Jacobians than steps)."""
+
+from __future__ import annotations
+
+import inspect
+
+import numpy as np
+import pytest
+
+import jfvbeam as jf
+
+FULL = jf.NewtonOptions(rtol=1e-12, xtol=1e-12, max_iter=25, jacobian_reuse=1)
+DEFAULT = inspect.signature(jf.simulate).parameters["newton_options"].default
+XTOL = DEFAULT.xtol
+
+
+def test_default_newton_keeps_the_factors():
+    assert DEFAULT.keep_across_steps and DEFAULT.jacobian_reuse > 1 and XTOL == 1e-8
+
+
+@pytest.fixture(scope="module")
+def pendulum():
+    """Rigid body on a revolute hinge (multipliers), released 120 degrees from hanging."""
+    b = jf.ModelBuilder()
+    a = np.radians(120.0)
+    c, s = np.cos(np.pi / 2 - a), np.sin(np.pi / 2 - a)
+    b.add_node("n", (0.0, 0.0, 0.0), orientation=np.array([[c, 0.0, s], [0.0, 1.0, 0.0], [-s, 0.0, c]]))
+    b.add_body("n", 1.0, centre=(1.0, 0.0, 0.0), inertia=np.diag([2e-3, 1e-3, 1e-3]))
+    b.add_revolute_hinge("hinge", "n", None, axis=(0.0, 1.0, 0.0))
+    b.set_gravity((0.0, 0.0, -9.81))
+    return b.build()
+
+
+@pytest.mark.parametrize("kind,rho", [("ms", 0.6), ("galpha", 1.0)])
+@pytest.mark.parametrize("steps_per_period", [64, 512])
+def test_pendulum_kept_jacobian_against_full_newton(pendulum, kind, rho, steps_per_period):
+    model, params = pendulum
+    period = 2.755  # about (large amplitude)
+    dt, n = period / steps_per_period, 600
+    ref = jf.simulate(model, params, n * dt, dt, integrator=kind, rho_inf=rho, newton_options=FULL)
+    sim = jf.simulate(model, params, n * dt, dt, integrator=kind, rho_inf=rho)
+    assert sim.status == jf.Status.SUCCESS and sim.cuts == 0
+    dR = np.max(np.abs(sim.rotation - ref.rotation))
+    dE = np.max(np.abs(sim.total_energy - ref.total_energy)) / 9.81
+    print(f"{kind} rho {rho}, T/{steps_per_period}: {sim.jacobians} Jacobians in {sim.steps} steps "
+          f"(full Newton {ref.jacobians}), {np.sum(sim.iterations) / sim.steps:.2f} iterations per step; "
+          f"rotation difference {dR:.1e}, energy {dE:.1e} of m g L")
+    # each step within xtol of the rotation parameters (the model size is 1 m)
+    assert dR < n * XTOL
+    assert dE < n * XTOL
+    assert ref.jacobians >= 2 * ref.steps  # full Newton: a Jacobian per iteration, >= 2 per step
+    if steps_per_period == 512:  # small rotations per step: the factors serve several steps
+        assert sim.jacobians < 0.5 * sim.steps
+    else:  # 0.1 rad per step: they are refreshed at most steps, and nothing fails
+        assert sim.jacobians < sim.steps
+
+
+@pytest.mark.parametrize("inertia,kind,dt", [("consistent", "galpha", 2e-3), ("lumped", "ms", 1e-3)])
+def test_cantilever_kept_jacobian_against_full_newton(inertia, kind, dt):
+    """P3 of benchmarks/: 1 m cantilever, 5 N transverse tip step load from rest (0.3 m peak
+    deflection, geometrically nonlinear), 0.3 s; no multipliers."""
+    b = jf.ModelBuilder()
+    sec = jf.Section.from_constants(1e5, 5e4, 5e4, 10.0, 10.0, 10.0,
+                                    mass=jf.MassProperties(1.0, (0.0, 0.0), np.diag([2e-4, 1e-4, 1e-4])))
+    ids = b.add_beam_line("beam", (0.0, 0.0, 0.0), (1.0, 0.0, 0.0), 4, sec)
+    b.add_clamp(ids[0])
+    b.add_force(ids[-1], force=(0.0, 5.0, 0.0))
+    model, params = b.build(beam_inertia=inertia)
+    t_end = 0.3
+    ref = jf.simulate(model, params, t_end, dt, integrator=kind, rho_inf=0.6, newton_options=FULL)
+    sim = jf.simulate(model, params, t_end, dt, integrator=kind, rho_inf=0.6)
+    dx = np.max(np.abs(sim.position - ref.position))
+    print(f"{inertia} {kind} dt {dt:g}: {sim.jacobians} Jacobians in {sim.steps} steps, "
+          f"{np.sum(sim.iterations) / sim.steps:.2f} iterations per step; position difference {dx:.1e} m "
+          f"(tip deflection {np.max(np.abs(ref.position[:, -1, 1])):.3f} m)")
+    assert sim.status == jf.Status.SUCCESS and sim.cuts == 0
+    assert dx < sim.steps * XTOL * 1.0
+    assert sim.jacobians < 0.6 * sim.steps  # the violent start of a step response: ~2 steps per Jacobian
