@@ -15,6 +15,7 @@ import numpy as np
 import pytest
 
 import jfvbeam as jf
+from jfvbeam.analyses.dynamic import Restart
 
 FULL = jf.NewtonOptions(rtol=1e-12, xtol=1e-12, max_iter=25, jacobian_reuse=1)
 DEFAULT = inspect.signature(jf.simulate).parameters["newton_options"].default
@@ -62,17 +63,21 @@ def test_pendulum_kept_jacobian_against_full_newton(pendulum, kind, rho, steps_p
         assert sim.jacobians < sim.steps
 
 
-@pytest.mark.parametrize("inertia,kind,dt", [("consistent", "galpha", 2e-3), ("lumped", "ms", 1e-3)])
-def test_cantilever_kept_jacobian_against_full_newton(inertia, kind, dt):
+def p3_cantilever(inertia):
     """P3 of benchmarks/: 1 m cantilever, 5 N transverse tip step load from rest (0.3 m peak
-    deflection, geometrically nonlinear), 0.3 s; no multipliers."""
+    deflection, geometrically nonlinear); no multipliers."""
     b = jf.ModelBuilder()
     sec = jf.Section.from_constants(1e5, 5e4, 5e4, 10.0, 10.0, 10.0,
                                     mass=jf.MassProperties(1.0, (0.0, 0.0), np.diag([2e-4, 1e-4, 1e-4])))
     ids = b.add_beam_line("beam", (0.0, 0.0, 0.0), (1.0, 0.0, 0.0), 4, sec)
     b.add_clamp(ids[0])
     b.add_force(ids[-1], force=(0.0, 5.0, 0.0))
-    model, params = b.build(beam_inertia=inertia)
+    return b.build(beam_inertia=inertia)
+
+
+@pytest.mark.parametrize("inertia,kind,dt", [("consistent", "galpha", 2e-3), ("lumped", "ms", 1e-3)])
+def test_cantilever_kept_jacobian_against_full_newton(inertia, kind, dt):
+    model, params = p3_cantilever(inertia)
     t_end = 0.3
     ref = jf.simulate(model, params, t_end, dt, integrator=kind, rho_inf=0.6, newton_options=FULL)
     sim = jf.simulate(model, params, t_end, dt, integrator=kind, rho_inf=0.6)
@@ -83,3 +88,19 @@ def test_cantilever_kept_jacobian_against_full_newton(inertia, kind, dt):
     assert sim.status == jf.Status.SUCCESS and sim.cuts == 0
     assert dx < sim.steps * XTOL * 1.0
     assert sim.jacobians < 0.6 * sim.steps  # the violent start of a step response: ~2 steps per Jacobian
+
+
+def test_restart_with_other_newton_options(tmp_path):
+    """A restart written with kept factors continues under full Newton (the carried factors
+    are replaced) and after a save / load; both match an uninterrupted full-Newton run."""
+    model, params = p3_cantilever("lumped")
+    dt = 1e-3
+    ref = jf.simulate(model, params, 0.2, dt, newton_options=FULL)
+    first = jf.simulate(model, params, 0.1, dt)
+    assert first.restart.factorization == "dense"
+    path = tmp_path / "restart.npz"
+    first.restart.save(path)
+    for r in (first.restart, Restart.load(path, model, params)):
+        rest = jf.simulate(model, params, 0.2, dt, restart=r, newton_options=FULL)
+        assert rest.status == jf.Status.SUCCESS and rest.restart.factorization == ""
+        assert np.max(np.abs(rest.position[-1] - ref.position[-1])) < ref.steps * XTOL

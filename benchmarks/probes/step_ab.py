@@ -10,14 +10,17 @@ traced; each variant is traced with its own model, so one process holds both pro
   products) / True (broadcast multiply-adds that XLA fuses; session 10);
 * ``newton_tol``: ``simulate``'s Newton tolerances (``rtol`` and ``xtol``) 1e-10 (the
   default until session 10) / 1e-8 (the default since);
-* ``keep_jacobian``: ``NewtonOptions.keep_across_steps`` False (a fresh factorisation at
-  each step's first iteration) / True (the factorisation carried from step to step, refreshed
-  every 4 iterations or after a poor contraction; session 11).
+* ``keep_jacobian``: session 10's default Newton (``jacobian_reuse=4``, a fresh
+  factorisation at each step's first iteration) / ``simulate``'s default since session 11
+  (``jacobian_reuse=12, keep_across_steps=True``: the factorisation carried from step to
+  step).
 
 Problems: P5 and P6 of ``bench_dynamics``, P6c (P6 with consistent beam inertia), P3 (the
 step-loaded cantilever, consistent inertia, generalised-alpha at dt = 2e-3: bench_peers'
 point), P3l (P3 with lumped inertia, ms at dt = 1e-3: bench_peers' robust points), P4 (bench_peers' spinning blade, 2.5 s: the spin-up and one revolution).  ``dz`` is
-the largest difference of the trajectories (m), ``its`` the Newton iterations per step."""
+the largest difference of the trajectories (m), ``its`` the Newton iterations per step,
+``Jacobians`` the Jacobians (and factorisations) per step."""
+import inspect
 import os
 import sys
 import time
@@ -38,7 +41,8 @@ _tol = lambda t: jf.NewtonOptions(rtol=t, xtol=t, max_iter=25, jacobian_reuse=4)
 SWITCHES = {"element_last": (dynamic, "STEP_BATCHED_MIN_ELEMENTS", (64, 1)),
             "fused": (small, "FUSED", (False, True)),
             "newton_tol": (None, "newton_options", (_tol(1e-10), _tol(1e-8))),  # None: a simulate argument
-            "keep_jacobian": (None, "newton_options", (_tol(1e-8), _tol(1e-8)._replace(keep_across_steps=True)))}
+            "keep_jacobian": (None, "newton_options", (_tol(1e-8), inspect.signature(jf.simulate).parameters[
+                "newton_options"].default))}
 PROBLEMS = {"P5": (p5_model, 1.0, 1e-3, "ms"), "P6": (p6_model, 2.0, 1e-3, "ms"),
             "P6c": (lambda n: p6_model(n, inertia="consistent"), 2.0, 1e-3, "ms"),
             "P3": (lambda n: p3_model(n, "consistent"), 1.0, 2e-3, "galpha"),
@@ -52,7 +56,8 @@ def main(argv):
     rounds = int(argv[2]) if len(argv) > 2 else 4
     problems = (argv[3] if len(argv) > 3 else "P5,P6").split(",")
     default = getattr(module, name) if module else None
-    label = (lambda b: f"{b.rtol:g}{' kept' if b.keep_across_steps else ''}") if module is None else str
+    label = (lambda b: f"{b.rtol:g}/{b.jacobian_reuse}{' kept' if b.keep_across_steps else ''}") if module is None \
+        else str
     for N in Ns:
         for prob in problems:
             mk, t_end, dt, kind = PROBLEMS[prob]
@@ -81,6 +86,7 @@ def main(argv):
             print(f"{prob} N={N:3d}: " + ", ".join(
                 f"{name}={label(b)}: first call {runs[i][2]:.1f} s, {best[i]:.3f} ms/step, "
                 f"its {float(np.sum(runs[i][3].iterations)) / int(runs[i][3].steps):.2f}, "
+                f"Jacobians {runs[i][3].jacobians / int(runs[i][3].steps):.2f}, "
                 f"dz {float(np.max(np.abs(runs[i][3].position - ref))):.1e}" for i, b in enumerate(variants))
                 + f"; ratio {best[1] / best[0]:.2f}", flush=True)
 
