@@ -8,6 +8,8 @@ traced; each variant is traced with its own model, so one process holds both pro
   below 64 beams) / 1 (the element-last kernel at every size; 2026-12-18, session 9);
 * ``fused``: ``small.FUSED`` False (kinematics, rigid-body inertia and joints with ``@``
   products) / True (broadcast multiply-adds that XLA fuses; session 10);
+* ``select_cond``: ``dynamic.SELECT_BY_COND`` False (a select per carry array to keep a
+  converged step or the failed attempt) / True (one ``lax.cond``; session 11);
 * ``newton_tol``: ``simulate``'s Newton tolerances (``rtol`` and ``xtol``) 1e-10 (the
   default until session 10) / 1e-8 (the default since);
 * ``keep_jacobian``: session 10's default Newton (``jacobian_reuse=4``, a fresh
@@ -40,6 +42,7 @@ from jfvbeam.analyses import dynamic  # noqa: E402
 _tol = lambda t: jf.NewtonOptions(rtol=t, xtol=t, max_iter=25, jacobian_reuse=4)  # noqa: E731
 SWITCHES = {"element_last": (dynamic, "STEP_BATCHED_MIN_ELEMENTS", (64, 1)),
             "fused": (small, "FUSED", (False, True)),
+            "select_cond": (dynamic, "SELECT_BY_COND", (False, True)),
             "newton_tol": (None, "newton_options", (_tol(1e-10), _tol(1e-8))),  # None: a simulate argument
             "keep_jacobian": (None, "newton_options", (_tol(1e-8), inspect.signature(jf.simulate).parameters[
                 "newton_options"].default))}

@@ -43,6 +43,10 @@ __all__ = ["simulate", "Simulation"]
 # benchmarks/probes/step_ab.py element_last; benchmarks/README.md, "P5 / P6: the
 # element-last kernel in the time loop").
 STEP_BATCHED_MIN_ELEMENTS = 1
+# A step's outcome (the new carry or the failed one) is chosen by one ``lax.cond`` instead of
+# a select per carry array: run time level, first call 0.4-1.2 s shorter on P3 / P4 / P6
+# (benchmarks/probes/step_ab.py select_cond, session 11)
+SELECT_BY_COND = True
 
 
 # ----------------------------------------------------------------------------------------
@@ -537,7 +541,10 @@ def _build_run(model: Model, kind: str, opts: NewtonOptions, save_every: int, n_
                                  jacobians=cr.jacobians + n_jac)
             if cr.jac is not None:  # the retry starts from fresh factors
                 failed = failed._replace(jac=(*cr.jac[:2], jnp.bool_(False), cr.jac[3]))
-            cr2 = jax.tree_util.tree_map(lambda a, b: jnp.where(ok, a, b), new, failed)
+            if SELECT_BY_COND:
+                cr2 = jax.lax.cond(ok, lambda: new, lambda: failed)
+            else:
+                cr2 = jax.tree_util.tree_map(lambda a, b: jnp.where(ok, a, b), new, failed)
             grow = 2.0 * h_try
             if error_control:  # the estimate scales with h^3: double only when 8 err fits
                 grow = jnp.where(8.0 * err <= tol, grow, h_try)
