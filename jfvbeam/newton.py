@@ -42,9 +42,9 @@ class NewtonOptions(NamedTuple):
 
 
 # Modified Newton (reused factors).  The error left after an update ``dq`` is estimated as
-# theta / (1 - theta) |dq|, theta the ratio of the last two updates but at least
-# MIN_CONTRACTION: a single ratio, measured right after a fresh factorisation or from the
-# predictor's update, understates the contraction (benchmarks/README.md, "Jacobian kept
+# theta / (1 - theta) |dq|, theta the ratio of the last two updates: the larger of two such
+# ratios in a row, or at least MIN_CONTRACTION for the first one, which (measured right
+# after a fresh factorisation or from the predictor's update) understates the contraction (benchmarks/README.md, "Jacobian kept
 # across steps").  Factors are refreshed after an iteration whose residual or update shrank
 # by less than CONTRACTION, and handed to the next call (``start``) only if no iteration with
 # them contracted by less than KEEP_CONTRACTION.
@@ -130,7 +130,7 @@ def newton(rj, q0, free: np.ndarray, wr, wq, opts: NewtonOptions, r_only=None, p
         return jnp.logical_not(c[2]) & (c[1] < opts.max_iter)
 
     def body(c):
-        q, it, done, status, rn_prev, um_prev, fac, age, stale, theta_max, n_jac = c
+        q, it, done, status, rn_prev, um_prev, fac, age, stale, theta_max, n_jac, theta_prev = c
         refresh = jnp.bool_(True)
         if reuse > 1:
             def fresh(q):
@@ -162,27 +162,29 @@ def newton(rj, q0, free: np.ndarray, wr, wq, opts: NewtonOptions, r_only=None, p
             um = jnp.max(jnp.abs(dq * wm), initial=0.0)
             known = ~refresh & (it > 0)  # theta measures the reused factors
             theta = jnp.where(known, um / jnp.where(um_prev > 0, um_prev, jnp.inf), 0.0)
-            th = jnp.maximum(theta, MIN_CONTRACTION)
+            # two ratios in a row with the same factors: their larger one; else the floor
+            th = jnp.maximum(theta, jnp.where(known & (theta_prev >= 0), theta_prev, MIN_CONTRACTION))
             err = jnp.where(refresh, un, jnp.where(known & (th < 1), th / (1 - th), jnp.inf) * um)
             conv = finite & (res_ok | (err <= opts.xtol))
             judged = known & ~conv
             stale = judged & ((rn > CONTRACTION * rn_prev) | (theta > CONTRACTION))
             dq = jnp.where(judged & (theta > 1), 0.0, dq)
             theta_max = jnp.maximum(theta_max, jnp.where(res_ok, 0.0, theta))
+            theta_prev = jnp.where(known & ~(judged & (theta > 1)), theta, -1.0)  # -1: none
         else:
             conv = finite & (res_ok | (un <= opts.xtol))
         q_new = q.reshape(-1).at[free].add(jnp.where(finite, dq, 0.0)).reshape(shape)
         status = jnp.where(finite, Status.SUCCESS, Status.NONFINITE).astype(jnp.int32)
         return (q_new, it + 1, conv | ~finite, status, rn, um if reuse > 1 else un, fac, age, stale, theta_max,
-                n_jac + refresh.astype(jnp.int32))
+                n_jac + refresh.astype(jnp.int32), theta_prev)
 
     if start is None:
         fac0, age0, valid0 = placeholder_factorization(n, plan), 0, False
     else:
         fac0, age0, valid0 = start
     init = (q0, jnp.int32(0), jnp.bool_(False), jnp.int32(Status.SUCCESS), jnp.inf, jnp.inf, fac0,
-            jnp.asarray(age0, jnp.int32), ~jnp.asarray(valid0), jnp.zeros(()), jnp.int32(0))
-    q, it, done, status, rn, un, fac, age, _, theta_max, n_jac = jax.lax.while_loop(cond, body, init)
+            jnp.asarray(age0, jnp.int32), ~jnp.asarray(valid0), jnp.zeros(()), jnp.int32(0), -1.0)
+    q, it, done, status, rn, un, fac, age, _, theta_max, n_jac, _ = jax.lax.while_loop(cond, body, init)
     status = jnp.where(done, status, Status.MAX_ITERATIONS).astype(jnp.int32)
     # the factors serve the next call while their contraction stayed fast
     keep = (status == Status.SUCCESS) & (theta_max <= KEEP_CONTRACTION)
