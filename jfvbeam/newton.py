@@ -13,7 +13,7 @@ largest entry before the LU factorisation.  This is what keeps stiffness ratios 
 (shear against bending) and index-3 constraint blocks at small time steps (mass / h^2
 against O(1) constraint gradients) well conditioned.  With ``jacobian_reuse = k > 1`` the
 factorisation is refreshed only every k iterations (modified Newton), and at once after an
-iteration whose scaled residual fell by less than half (:data:`CONTRACTION`).  A caller that
+iteration whose scaled residual or update fell by less than half (:data:`CONTRACTION`).  A caller that
 solves a sequence of nearby systems (the time loop) may pass the factorisation of the last
 one (``start``) and get the final one back (:attr:`NewtonResult.factorization`), so that the
 k iterations are counted across the calls.
@@ -44,8 +44,8 @@ class NewtonOptions(NamedTuple):
 # Modified Newton (reused factors).  The error left after an update ``dq`` is estimated as
 # theta / (1 - theta) |dq|, theta the ratio of the last two updates: the larger of two such
 # ratios in a row, or at least MIN_CONTRACTION for the first one, which (measured right
-# after a fresh factorisation or from the predictor's update) understates the contraction (benchmarks/README.md, "Jacobian kept
-# across steps").  Factors are refreshed after an iteration whose residual or update shrank
+# after a fresh factorisation or from the predictor's update) understates the contraction
+# (benchmarks/README.md, "the Jacobian kept across steps").  Factors are refreshed after an iteration whose residual or update shrank
 # by less than CONTRACTION, and handed to the next call (``start``) only if no iteration with
 # them contracted by less than KEEP_CONTRACTION.
 MIN_CONTRACTION = 0.3
