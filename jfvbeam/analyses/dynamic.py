@@ -955,11 +955,12 @@ def simulate(model: Model, params: Params, t_end: float, dt: float, *, integrato
     step size changes, or when the last step contracted slowly; ``Simulation.jacobians``
     counts them (``jacobian_reuse=1``: full Newton).  A step has converged when its scaled
     residual (forces over the larger of the applied loads and the weight of the model's
-    mass under 1 g) is below ``rtol`` = 1e-8, or when its scaled update (displacements over
-    the model size, rotation parameters and, with reused factors, multipliers over the force
-    scale) is, for a fresh Jacobian, or its estimated remaining error, for reused ones, is
-    below ``xtol`` = 1e-8 (``benchmarks/README.md``, "Jacobian kept across steps"; MBDyn's
-    P5 / P6 decks stop at 1e-4 N).  On a
+    mass under 1 g) is below ``rtol`` = 1e-8, or when the error left in the unknowns is
+    below ``xtol`` = 1e-8: after a fresh Jacobian, the scaled update itself (displacements
+    over the model size, rotation parameters); after reused factors, the update (with the
+    multipliers over the force scale) times theta / (1 - theta), theta its contraction
+    (``benchmarks/README.md``, "the Jacobian kept across steps"; MBDyn's P5 / P6 decks stop
+    at 1e-4 N).  On a
     Newton failure the step is halved up to ``max_cuts`` times; then :class:`SolverError`
     states the time and step (or, with ``raise_on_failure=False``, the partial history is
     returned).
