@@ -26,14 +26,21 @@ from typing import NamedTuple
 
 import jax
 import jax.numpy as jnp
-import jax.scipy.linalg as jsl
 import numpy as np
 import scipy.sparse as sp
 from scipy.sparse.csgraph import breadth_first_order, connected_components
 
+from . import dense
+
 __all__ = ["BandedPlan", "plan", "choose", "assemble", "factor", "solve"]
 
 AUTO_MIN_UNKNOWNS = 120  # "auto": the banded path from this many free unknowns (benchmarks/bench_scaling.py)
+# ... and for a factorisation reused over many solves (the time loop's modified Newton),
+# whose cost is the solves': the banded solve is a few matrix-vector products per level
+# (P6 at N = 4, 59 unknowns: 0.64x the dense path's time per step; P3 at N = 8, 96
+# unknowns: 0.76-0.86x; at 24 unknowns 1.04-1.13x; benchmarks/README.md, "the dense and
+# banded solves without pivot loops")
+AUTO_MIN_UNKNOWNS_REUSED = 48
 
 
 class BandedPlan(NamedTuple):
@@ -129,18 +136,19 @@ def plan(model, free=None) -> BandedPlan:
     return BandedPlan(int(n_levels), size, slot.astype(np.int32), slot[free].astype(np.int32), pad)
 
 
-def choose(model, linear_solver="auto"):
+def choose(model, linear_solver="auto", reused=False):
     """The model's :class:`BandedPlan` (cached on it) or None for the dense path:
     ``linear_solver`` "dense", "banded", or "auto" (banded from
     :data:`AUTO_MIN_UNKNOWNS` free unknowns when its block LU's flop count is under half a
     dense one's: chains from about 120 unknowns, trees of three branches from about 300, in
-    ``benchmarks/bench_scaling.py``)."""
+    ``benchmarks/bench_scaling.py``; from :data:`AUTO_MIN_UNKNOWNS_REUSED` when the
+    factors are ``reused`` for many solves)."""
     if linear_solver not in ("auto", "dense", "banded"):
         raise ValueError(f"linear_solver must be 'auto', 'dense' or 'banded', got {linear_solver!r}")
     if linear_solver == "dense":
         return None
     n = len(model.free_dofs)
-    if linear_solver == "auto" and n < AUTO_MIN_UNKNOWNS:
+    if linear_solver == "auto" and n < (AUTO_MIN_UNKNOWNS_REUSED if reused else AUTO_MIN_UNKNOWNS):
         return None
     p = model.cached("banded-plan", lambda mv: plan(mv))
     if linear_solver == "auto" and 6 * p.n_levels * p.size ** 3 > n ** 3 / 3:  # a factor 2 margin
@@ -205,9 +213,16 @@ def _equilibrate(bands):
     return dr, dc
 
 
+# The diagonal blocks' factors are kept as explicit inverses: the solve's forward sweep is
+# then a matrix-vector product per level, not a permutation and two triangular solves
+# (benchmarks/README.md, "the dense and banded solves without pivot loops").
+INVERSE_BLOCKS = True
+
+
 class BandedLU(NamedTuple):
-    lu: jnp.ndarray  # (levels, size, size) LU of the eliminated diagonal blocks D_l
-    piv: jnp.ndarray  # (levels, size)
+    inv: jnp.ndarray  # (levels, size, size) D_l^-1 of the eliminated diagonal blocks
+    # (INVERSE_BLOCKS), else their :func:`jfvbeam.dense.lu_factor` LU
+    perm: jnp.ndarray  # (levels, size) their row permutations (unused with inverses)
     lower: jnp.ndarray  # (levels, size, size) scaled lower blocks L_l
     G: jnp.ndarray  # (levels, size, size) D_l^-1 U_l
     dr: jnp.ndarray  # (levels, size) row scaling
@@ -221,26 +236,32 @@ def factor(bands) -> BandedLU:
     dc_prev = jnp.concatenate([zc, dc[:-1]])
     dc_next = jnp.concatenate([dc[1:], zc])
     A = bands * dr[:, None, :, None] * jnp.stack([dc_prev, dc, dc_next], 1)[:, :, None, :]
+    eye = jnp.eye(A.shape[-1])
 
     def step(G_prev, blk):
         low, diag, up = blk[0], blk[1], blk[2]
-        lu, piv = jsl.lu_factor(diag - low @ G_prev)
-        G = jsl.lu_solve((lu, piv), up)
-        return G, (lu, piv, G)
+        lu = dense.lu_factor(diag - low @ G_prev)
+        if INVERSE_BLOCKS:
+            inv = dense.lu_solve(lu, eye)
+            G = inv @ up
+            return G, (inv, lu[1], G)
+        G = dense.lu_solve(lu, up)
+        return G, (lu[0], lu[1], G)
 
-    _, (lu, piv, G) = jax.lax.scan(step, jnp.zeros_like(A[0, 0]), A)
-    return BandedLU(lu, piv, A[:, 0], G, dr, dc)
+    _, (inv, perm, G) = jax.lax.scan(step, jnp.zeros_like(A[0, 0]), A)
+    return BandedLU(inv, perm, A[:, 0], G, dr, dc)
 
 
 def solve(f: BandedLU, b):
     """``x`` with ``A x = b``; ``b`` and ``x`` as (levels, size) arrays."""
 
     def fwd(y_prev, blk):
-        lu, piv, low, bl = blk
-        y = jsl.lu_solve((lu, piv), bl - low @ y_prev)
+        inv, perm, low, bl = blk
+        rhs = bl - low @ y_prev
+        y = inv @ rhs if INVERSE_BLOCKS else dense.lu_solve((inv, perm), rhs)
         return y, y
 
-    _, y = jax.lax.scan(fwd, jnp.zeros_like(b[0]), (f.lu, f.piv, f.lower, f.dr * b))
+    _, y = jax.lax.scan(fwd, jnp.zeros_like(b[0]), (f.inv, f.perm, f.lower, f.dr * b))
 
     def bwd(x_next, blk):
         G, yl = blk

@@ -25,10 +25,9 @@ from typing import NamedTuple
 
 import jax
 import jax.numpy as jnp
-import jax.scipy.linalg as jsl
 import numpy as np
 
-from . import banded
+from . import banded, dense
 from .errors import Status
 
 
@@ -68,7 +67,7 @@ def placeholder_factorization(n_free: int, plan=None):
     (dense) or ``plan`` (banded): the ``start`` of a sequence with no factorisation yet."""
     if plan is not None:
         return banded.factor(banded.identity(plan))
-    return jsl.lu_factor(jnp.eye(n_free)), jnp.ones(n_free), jnp.ones(n_free)
+    return dense.lu_factor(jnp.eye(n_free)), jnp.ones(n_free), jnp.ones(n_free)
 
 
 def dof_weights(n_nodes, force_scale, length_scale, n_multipliers=0):
@@ -117,14 +116,13 @@ def newton(rj, q0, free: np.ndarray, wr, wq, opts: NewtonOptions, r_only=None, p
             return banded.factor(J)
         A = J[jnp.ix_(free, free)]
         dr, dc = equilibrate(A)
-        lu = jsl.lu_factor(A * dr[:, None] * dc[None, :])
-        return lu, dr, dc
+        return dense.lu_factor(A * dr[:, None] * dc[None, :]), dr, dc
 
     def solve(fac, b):
         if plan is not None:
             return banded.solve_free(plan, fac, b)
         lu, dr, dc = fac
-        return dc * jsl.lu_solve(lu, dr * b)
+        return dc * dense.lu_solve(lu, dr * b)
 
     def cond(c):
         return jnp.logical_not(c[2]) & (c[1] < opts.max_iter)

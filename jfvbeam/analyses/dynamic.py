@@ -434,7 +434,7 @@ def _build_run(model: Model, kind: str, opts: NewtonOptions, save_every: int, n_
         dead = assembly.dead_load_vector(model, lp, nz)
         return terms, dead
 
-    plan = banded.choose(model, opts.linear_solver)
+    plan = _plan(model, opts)
 
     def rj_of(terms, dead):
         def rj(z):
@@ -818,7 +818,13 @@ def kept_factorization(model: Model, opts: NewtonOptions) -> str:
     Newton, or ``keep_across_steps`` off), "dense" or "banded"."""
     if not (opts.keep_across_steps and opts.jacobian_reuse > 1):
         return ""
-    return "dense" if banded.choose(model, opts.linear_solver) is None else "banded"
+    return "dense" if _plan(model, opts) is None else "banded"
+
+
+def _plan(model: Model, opts: NewtonOptions):
+    """The time loop's linear solver: :func:`jfvbeam.banded.choose`, with the threshold of
+    reused factors under modified Newton."""
+    return banded.choose(model, opts.linear_solver, reused=opts.jacobian_reuse > 1)
 
 
 def _jac_start(model: Model, kept: str):
