@@ -95,7 +95,8 @@ def solve_equilibrated(A, b):
     return dc * jnp.linalg.solve(A * dr[:, None] * dc[None, :], dr * b)
 
 
-def newton(rj, q0, free: np.ndarray, wr, wq, opts: NewtonOptions, r_only=None, plan=None, start=None, wm=None):
+def newton(rj, q0, free: np.ndarray, wr, wq, opts: NewtonOptions, r_only=None, plan=None, start=None, wm=None,
+           node_frames=None):
     """Solve ``r(q) = 0`` on the ``free`` unknowns. ``rj(q) -> (r, J)`` (flat or (N, 6) ``q``);
     ``J`` dense (n, n), or the bands of a :class:`~jfvbeam.banded.BandedPlan` ``plan``.
     ``start = (factors, age, valid)``: a factorisation from an earlier solve (of the
@@ -104,25 +105,53 @@ def newton(rj, q0, free: np.ndarray, wr, wq, opts: NewtonOptions, r_only=None, p
     weights in the error estimate of iterations with reused factors (default ``wq``).  A
     full Newton step settles the multipliers with the configuration; a reused factorisation
     does not, and their error feeds back into the next steps: the time loop weights them
-    by the inverse force scale."""
+    by the inverse force scale.
+
+    ``node_frames`` (N, 3, 3): reference rotations of the N nodes whose ``(u, g)`` lead the
+    unknowns.  The factors then carry the frames they were computed in (``(factors,
+    frames)``), and a reused factorisation is applied co-rotated: with ``Q_i`` each node's
+    rotation since, ``J ~ T J_0 T^T``, ``T = diag(Q_i, Q_i)`` (multipliers unrotated), so the
+    update is ``T J_0^-1 T^T (-r)``.  Stiffness, inertia and gyroscopic terms written in the
+    global frame turn with their nodes: a spinning rotor keeps its factors."""
     shape = q0.shape
     wm = wq[free] if wm is None else wm[free]
     wr, wq = wr[free], wq[free]
     n = len(free)
     reuse = int(opts.jacobian_reuse)
 
-    def factor(J):
+    shape_flat = int(np.prod(shape))
+
+    def factor_plain(J):
         if plan is not None:
             return banded.factor(J)
         A = J[jnp.ix_(free, free)]
         dr, dc = equilibrate(A)
         return dense.lu_factor(A * dr[:, None] * dc[None, :]), dr, dc
 
-    def solve(fac, b):
+    def solve_plain(fac, b):
         if plan is not None:
             return banded.solve_free(plan, fac, b)
         lu, dr, dc = fac
         return dc * dense.lu_solve(lu, dr * b)
+
+    if node_frames is None:
+        factor, solve = factor_plain, solve_plain
+    else:
+        n_nodes = node_frames.shape[0]
+
+        def factor(J):
+            return factor_plain(J), node_frames
+
+        def turn(Q, b, transpose):  # T b or T^T b on the free unknowns
+            full = jnp.zeros(shape_flat).at[free].set(b)
+            v = full[: 6 * n_nodes].reshape(n_nodes, 2, 3)
+            v = jnp.einsum("nji,nkj->nki" if transpose else "nij,nkj->nki", Q, v)
+            return full.at[: 6 * n_nodes].set(v.reshape(-1))[free]
+
+        def solve(fac, b):
+            inner, frames = fac
+            Q = jnp.einsum("nij,nkj->nik", node_frames, frames)  # rotation since the factorisation
+            return turn(Q, solve_plain(inner, turn(Q, b, True)), False)
 
     def cond(c):
         return jnp.logical_not(c[2]) & (c[1] < opts.max_iter)
@@ -178,6 +207,8 @@ def newton(rj, q0, free: np.ndarray, wr, wq, opts: NewtonOptions, r_only=None, p
 
     if start is None:
         fac0, age0, valid0 = placeholder_factorization(n, plan), 0, False
+        if node_frames is not None:
+            fac0 = (fac0, node_frames)
     else:
         fac0, age0, valid0 = start
     init = (q0, jnp.int32(0), jnp.bool_(False), jnp.int32(Status.SUCCESS), jnp.inf, jnp.inf, fac0,

@@ -47,6 +47,10 @@ STEP_BATCHED_MIN_ELEMENTS = 1
 # a select per carry array: run time level, first call 0.4-1.2 s shorter on P3 / P4 / P6
 # (benchmarks/probes/step_ab.py select_cond, session 11)
 SELECT_BY_COND = True
+# Factors kept across steps are applied co-rotated with the nodes (``newton``'s
+# ``node_frames``): a spinning rotor's Jacobian turns with it (benchmarks/README.md, "the
+# kept factors co-rotated")
+ROTATE_KEPT_FACTORS = True
 
 
 # ----------------------------------------------------------------------------------------
@@ -471,13 +475,14 @@ def _build_run(model: Model, kind: str, opts: NewtonOptions, save_every: int, n_
         return rj_of(terms, dead)[0](z)[1]
 
     def _solve(theta, z0_start):
-        bundle, _, _, _, t = theta
+        bundle, st, _, _, t = theta
         z0, start = z0_start
         rj, r_only = rj_of(*equations(*theta))
         F = jnp.maximum(force_scale_dyn(bundle, t), 1e-12)
         wr, wq = dof_weights(N, F, L, nm)
         wm = wq.at[6 * N:].set(1.0 / F)  # multipliers (N, N m) in the reused-factor error
-        res = newton(rj, z0, free, wr, wq, opts, r_only, plan, start, wm)
+        frames = st.R if start is not None and ROTATE_KEPT_FACTORS else None
+        res = newton(rj, z0, free, wr, wq, opts, r_only, plan, start, wm, frames)
         return res.q, (res.status, res.iterations, res.residual_norm, res.factorization, res.jacobians)
 
     solve_step = implicit_root(_residual, _jacobian, _solve, free, plan)
@@ -833,8 +838,10 @@ def _jac_start(model: Model, kept: str):
         return None
     plan = banded.choose(model, kept)
     n_coef = len(integrators.Coefficients._fields)
-    return (placeholder_factorization(len(model.free_dofs), plan), jnp.int32(0), jnp.bool_(False),
-            jnp.zeros(n_coef))
+    fac = placeholder_factorization(len(model.free_dofs), plan)
+    if ROTATE_KEPT_FACTORS:  # with the node frames they were computed in
+        fac = (fac, jnp.broadcast_to(jnp.eye(3), (model.n_nodes, 3, 3)))
+    return fac, jnp.int32(0), jnp.bool_(False), jnp.zeros(n_coef)
 
 
 def _initial_carry(model, integrator, params, st0, h, kept=""):
