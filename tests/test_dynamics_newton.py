@@ -104,3 +104,41 @@ def test_restart_with_other_newton_options(tmp_path):
         rest = jf.simulate(model, params, 0.2, dt, restart=r, newton_options=FULL)
         assert rest.status == jf.Status.SUCCESS and rest.restart.factorization == ""
         assert np.max(np.abs(rest.position[-1] - ref.position[-1])) < ref.steps * XTOL
+
+
+def spinning_blade():
+    """P4 of benchmarks/ shortened: the P3 beam (4 elements, lumped) on a hub that a
+    velocity-driven revolute hinge spins up to 20 rad/s in 0.2 s (0.02 rad per step after)."""
+    import jfvbeam.timefunctions as tf
+
+    b = jf.ModelBuilder()
+    sec = jf.Section.from_constants(1e5, 5e4, 5e4, 10.0, 10.0, 10.0,
+                                    mass=jf.MassProperties(1.0, (0.0, 0.0), np.diag([2e-4, 1e-4, 1e-4])))
+    b.add_node("hub", (0.0, 0.0, 0.0))
+    b.add_beam_line("blade", (0.0, 0.0, 0.0), (1.0, 0.0, 0.0), 4, sec, first_node="hub")
+    b.add_revolute_hinge("drive", "hub", None, axis=(0.0, 0.0, 1.0), drive=tf.cosine(0.0, 0.2, 0.0, 20.0),
+                         drive_type="velocity")
+    return b.build(beam_inertia="lumped")
+
+
+def test_kept_factors_turn_with_a_spinning_rotor(monkeypatch):
+    """Factors kept across steps are applied co-rotated with the nodes: on a rotor turning
+    0.02 rad per step they stay good for more steps (measured 0.28 against 0.42 Jacobians
+    and 3.3 against 4.8 iterations per step), and the motion matches full Newton's."""
+    from jfvbeam.analyses import dynamic
+
+    t_end, dt = 0.6, 1e-3
+    ref = jf.simulate(*spinning_blade(), t_end, dt, newton_options=FULL)
+    runs = {}
+    for rotate in (True, False):
+        monkeypatch.setattr(dynamic, "ROTATE_KEPT_FACTORS", rotate)
+        runs[rotate] = jf.simulate(*spinning_blade(), t_end, dt)  # a new model: its own compiled loop
+    for rotate, sim in runs.items():
+        dx = np.max(np.abs(sim.position - ref.position))
+        print(f"co-rotated {rotate}: {sim.jacobians / sim.steps:.2f} Jacobians and "
+              f"{np.sum(sim.iterations) / sim.steps:.2f} iterations per step; position difference {dx:.1e} m")
+        assert sim.status == jf.Status.SUCCESS and sim.cuts == 0
+        assert dx < sim.steps * XTOL
+    turned, fixed = runs[True], runs[False]
+    assert turned.jacobians < 0.8 * fixed.jacobians
+    assert np.sum(turned.iterations) < 0.8 * np.sum(fixed.iterations)
