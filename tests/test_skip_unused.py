@@ -185,8 +185,7 @@ def build_and_run_windmill():
 
     model, params, _ = build_windmill("rigid", 20.0, -0.01, wind=20.0, collective=np.deg2rad(2.0))
     assert model.n_multipliers > 0 and model.has_aero and len(model.body_nodes)
-    sim = jf.simulate(model, params, t_end=0.02, dt=0.005, save_every=2, raise_on_failure=False,
-                      newton_options=jf.NewtonOptions(jacobian_reuse=2))
+    sim = jf.simulate(model, params, t_end=0.02, dt=0.005, save_every=2, raise_on_failure=False)
     return model, sim
 
 

@@ -151,8 +151,7 @@ def test_time_step_study_agrees_on_the_verdict():
     model, params, ids = W.build_windmill("rigid", omega=30.0)
     rates, whirls = [], []
     for dt in (0.002, 0.005, 0.01):
-        sim = jf.simulate(model, params, t_end=2.5, dt=dt, save_every=max(1, int(round(0.01 / dt))),
-                          newton_options=jf.NewtonOptions(jacobian_reuse=2))
+        sim = jf.simulate(model, params, t_end=2.5, dt=dt, save_every=max(1, int(round(0.01 / dt))))
         out = W.windmill_outputs(sim, ids)
         g = growth_rate(out["time"], out["hub_path"], t_start=0.3, t_stop=2.5)
         rates.append(g.rate)

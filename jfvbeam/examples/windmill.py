@@ -289,10 +289,11 @@ def run_case(case, blades="rigid", dt=0.005, rho_inf=0.6, t_end=None, collective
         info.update(aero_torque=Q, thrust=T, collective_deg=collective_deg, inflow=inflow)
         kw = dict(wind=wind, wind_time=table(*hist), collective=col, generator_torque=Q, induced=vi)
     model, params, ids = build_windmill(blades, omega, -0.01, tower_damping=tower_damping, **kw)
-    # the rotor turns 0.1 rad per step: the Jacobian changes fast, refresh it every other iteration
+    # simulate's Newton: the factors kept across steps turn with the rotor (0.15 rad per
+    # step at 30 rad/s); against a fresh Jacobian every other iteration, 0.50-0.71x the time
+    # per step and the same growth rate (benchmarks/README.md, "the kept factors co-rotated")
     sim = jf.simulate(model, params, t_end=t_end, dt=dt, rho_inf=rho_inf, integrator=integrator,
-                      save_every=save_every, progress=progress, raise_on_failure=False,
-                      newton_options=jf.NewtonOptions(jacobian_reuse=2))
+                      save_every=save_every, progress=progress, raise_on_failure=False)
     out = windmill_outputs(sim, ids)
     info.update(status=sim.status.name, t_reached=float(sim.time[-1]), ids=ids)
     start = fit0 if fit_from is None else fit_from

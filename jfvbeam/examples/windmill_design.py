@@ -148,8 +148,7 @@ def time_domain_check(scale, omega=30.0, t_end=6.0, dt=0.005, rho_inf=0.6, fit_f
 
     model, params, ids = W.build_windmill("rigid", omega, -0.01)
     p = scaled_params(model, params, scale)
-    sim = jf.simulate(model, p, t_end=t_end, dt=dt, rho_inf=rho_inf, save_every=2, raise_on_failure=False,
-                      newton_options=jf.NewtonOptions(jacobian_reuse=2))
+    sim = jf.simulate(model, p, t_end=t_end, dt=dt, rho_inf=rho_inf, save_every=2, raise_on_failure=False)
     out = W.windmill_outputs(sim, ids)
     return growth_rate(out["time"], out["hub_path"], t_start=fit_from), out, sim
 
