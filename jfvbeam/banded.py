@@ -16,7 +16,9 @@ the levels they cross.
 *Execution* (JAX): element Jacobians are scattered straight into the bands; the LU is block
 Gaussian elimination in ``lax.scan`` with partial pivoting inside each diagonal block (none
 across blocks) after row and column equilibration, ``O(levels size^3)`` time and
-``O(levels size^2)`` memory instead of ``O(n^3)`` and ``O(n^2)``.  Pure ``jnp``: it works
+``O(levels size^2)`` memory instead of ``O(n^3)`` and ``O(n^2)``.  The eliminated diagonal
+blocks are kept as inverses, so that a solve (many per factorisation under modified
+Newton) is two sweeps of matrix-vector products.  Pure ``jnp``: it works
 under ``vmap`` and is differentiable in the right-hand side (a linear ``scan``).
 """
 
