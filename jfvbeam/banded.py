@@ -40,8 +40,8 @@ AUTO_MIN_UNKNOWNS = 120  # "auto": the banded path from this many free unknowns 
 # ... and for a factorisation reused over many solves (the time loop's modified Newton),
 # whose cost is the solves': the banded solve is a few matrix-vector products per level
 # (P6 at N = 4, 59 unknowns: 0.64x the dense path's time per step; P3 at N = 8, 96
-# unknowns: 0.76-0.86x; at 24 unknowns 1.04-1.13x; benchmarks/README.md, "the dense and
-# banded solves without pivot loops")
+# unknowns: 0.76-0.86x; at 24 unknowns 1.04-1.13x; benchmarks/README.md, "solves without
+# pivot loops")
 AUTO_MIN_UNKNOWNS_REUSED = 48
 
 
@@ -217,7 +217,7 @@ def _equilibrate(bands):
 
 # The diagonal blocks' factors are kept as explicit inverses: the solve's forward sweep is
 # then a matrix-vector product per level, not a permutation and two triangular solves
-# (benchmarks/README.md, "the dense and banded solves without pivot loops").
+# (benchmarks/README.md, "solves without pivot loops").
 INVERSE_BLOCKS = True
 
 
