@@ -112,7 +112,10 @@ def test_two_body_spherical_hinge_keeps_the_point():
     b.add_body("b", 2.0, inertia=np.diag([0.3, 0.2, 0.1]))
     b.add_spherical_hinge("pin", "a", "b", position=(0.5, 0.0, 0.0))
     model, params = b.build()
-    sim = jf.simulate(model, params, t_end=1.0, dt=0.005)
+    # converged to round-off (full Newton at 1e-12): the point then stays coincident to
+    # round-off too; simulate's default (1e-8, kept factors) holds it to ~3e-10 m
+    tight = jf.NewtonOptions(rtol=1e-12, xtol=1e-12, max_iter=25, jacobian_reuse=1)
+    sim = jf.simulate(model, params, t_end=1.0, dt=0.005, newton_options=tight)
     f_a = np.array([0.5, 0.0, 0.0])
     f_b = np.array([-0.5, 0.0, 0.0])
     Pa = sim.position[:, 0] + np.einsum("tij,j->ti", sim.rotation[:, 0], f_a)
@@ -124,6 +127,10 @@ def test_two_body_spherical_hinge_keeps_the_point():
     # the initial velocities were not consistent with the hinge; a solver would either fail
     # or project them: we only require the constraint to hold at every output
     assert sim.violation.max() < 1e-10
+    # simulate's default: within its tolerance (xtol = 1e-8 of the 1 m model size)
+    default = jf.simulate(model, params, t_end=1.0, dt=0.005)
+    assert default.violation.max() < 1e-8
+    assert np.max(np.abs(default.position - sim.position)) < default.steps * 1e-8
 
 
 def test_static_hinged_beam_with_joint_reaction():
