@@ -92,7 +92,8 @@ def configs(quick):
         # (inertia, N, integrator, dt), rho_inf = 0.6; each (N, dt) compiles once
         jf_p3=[("lumped", 4, "ms", 2e-3), ("consistent", 4, "galpha", 2e-3), ("consistent", 4, "galpha", 1e-3),
                ("consistent", 8, "ms", 2e-3), ("consistent", 8, "ms", 1e-3), ("consistent", 8, "ms", 5e-4),
-               ("lumped", 8, "ms", 1e-3), ("lumped", 16, "ms", 1e-3)],
+               ("lumped", 8, "ms", 1e-3), ("lumped", 12, "ms", 1e-3), ("lumped", 12, "ms", 5e-4),
+               ("lumped", 16, "ms", 1e-3)],
         exudyn_p1=[dict(N=1), dict(N=4), dict(N=16), dict(N=64), dict(N=4, dim=3), dict(N=16, dim=3), dict(N=64, dim=3)],
         exudyn_p3=[dict(N=8, dt=1e-3, repeats=3), dict(N=16, dt=1e-3, repeats=3), dict(N=32, dt=1e-3, repeats=3),
                    dict(N=64, dt=1e-3, repeats=3), dict(N=64, dt=5e-4, repeats=3), dict(N=128, dt=1e-3, repeats=3),
