@@ -40,8 +40,8 @@ import _bench_env  # noqa: E402,F401  (one core, settings of the benchmarks)
 
 os.environ.setdefault("JFVBEAM_NO_CACHE", "1")
 import numpy as np  # noqa: E402
-from bench_dynamics import fresh, p3_model, p5_model, p6_model  # noqa: E402
-from bench_peers import p4_model  # noqa: E402
+from against_commit import PROBLEMS  # noqa: E402
+from bench_dynamics import fresh  # noqa: E402
 
 import jax.scipy.linalg as jsl  # noqa: E402
 
@@ -60,11 +60,6 @@ SWITCHES = {"element_last": (dynamic, "STEP_BATCHED_MIN_ELEMENTS", (64, 1)),
             "newton_tol": (None, "newton_options", (_tol(1e-10), _tol(1e-8))),  # None: a simulate argument
             "keep_jacobian": (None, "newton_options", (_tol(1e-8), inspect.signature(jf.simulate).parameters[
                 "newton_options"].default))}
-PROBLEMS = {"P5": (p5_model, 1.0, 1e-3, "ms"), "P6": (p6_model, 2.0, 1e-3, "ms"),
-            "P6c": (lambda n: p6_model(n, inertia="consistent"), 2.0, 1e-3, "ms"),
-            "P3": (lambda n: p3_model(n, "consistent"), 1.0, 2e-3, "galpha"),
-            "P3l": (lambda n: p3_model(n, "lumped"), 1.0, 1e-3, "ms"),
-            "P4": (p4_model, 2.5, 1e-3, "ms")}
 
 
 def main(argv):
