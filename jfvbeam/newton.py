@@ -62,12 +62,15 @@ class NewtonResult(NamedTuple):
     jacobians: jnp.ndarray = None  # Jacobians evaluated (and factorised)
 
 
-def placeholder_factorization(n_free: int, plan=None):
+def placeholder_factorization(n_free: int, plan=None, node_frames=None):
     """Factors of the identity, of the structure :func:`newton` uses for ``n_free`` unknowns
-    (dense) or ``plan`` (banded): the ``start`` of a sequence with no factorisation yet."""
+    (dense) or ``plan`` (banded), paired with ``node_frames`` when given: the ``start`` of a
+    sequence with no factorisation yet."""
     if plan is not None:
-        return banded.factor(banded.identity(plan))
-    return dense.lu_factor(jnp.eye(n_free)), jnp.ones(n_free), jnp.ones(n_free)
+        fac = banded.factor(banded.identity(plan))
+    else:
+        fac = dense.lu_factor(jnp.eye(n_free)), jnp.ones(n_free), jnp.ones(n_free)
+    return fac if node_frames is None else (fac, node_frames)
 
 
 def dof_weights(n_nodes, force_scale, length_scale, n_multipliers=0):
@@ -206,9 +209,7 @@ def newton(rj, q0, free: np.ndarray, wr, wq, opts: NewtonOptions, r_only=None, p
                 n_jac + refresh.astype(jnp.int32), theta_prev)
 
     if start is None:
-        fac0, age0, valid0 = placeholder_factorization(n, plan), 0, False
-        if node_frames is not None:
-            fac0 = (fac0, node_frames)
+        fac0, age0, valid0 = placeholder_factorization(n, plan, node_frames), 0, False
     else:
         fac0, age0, valid0 = start
     init = (q0, jnp.int32(0), jnp.bool_(False), jnp.int32(Status.SUCCESS), jnp.inf, jnp.inf, fac0,

@@ -838,10 +838,9 @@ def _jac_start(model: Model, kept: str):
         return None
     plan = banded.choose(model, kept)
     n_coef = len(integrators.Coefficients._fields)
-    fac = placeholder_factorization(len(model.free_dofs), plan)
-    if ROTATE_KEPT_FACTORS:  # with the node frames they were computed in
-        fac = (fac, jnp.broadcast_to(jnp.eye(3), (model.n_nodes, 3, 3)))
-    return fac, jnp.int32(0), jnp.bool_(False), jnp.zeros(n_coef)
+    frames = jnp.broadcast_to(jnp.eye(3), (model.n_nodes, 3, 3)) if ROTATE_KEPT_FACTORS else None
+    return placeholder_factorization(len(model.free_dofs), plan, frames), jnp.int32(0), jnp.bool_(False), \
+        jnp.zeros(n_coef)
 
 
 def _initial_carry(model, integrator, params, st0, h, kept=""):
