@@ -18,9 +18,13 @@ max over t_k = 0.01 k of |u_y - u_ref| / max |u_ref|, with u_ref the converged j
 stored in ``benchmarks/results/p3_reference.npz``, the same reference and measure as
 ``bench_dynamics.py``; the peers' tip histories are interpolated at t_k).  P4 spinning blade
 (the P3 beam on a hub turning about z, cosine spin-up 0 -> 20 rad/s over 2 s, then 100
-revolutions, no load; jfvbeam and Exudyn 2D at dt = 1e-3): stability, mean radial tip
-elongation in the hub frame after the spin-up (linear theory 1.333e-3 m), lead-lag
-oscillation, cost per step.
+revolutions, no load; jfvbeam and Exudyn 2D over grids of N and dt): work-precision with
+the error max over t_k of |u_t - u_t,ref| / max |u_t,ref|, u_t the hub-frame lead-lag tip
+history (the spin-up excites a 2.6 cm lead-lag oscillation that lasts the 100
+revolutions), u_ref a fine jfvbeam run stored in ``benchmarks/results/p4_reference.npz``
+(checked by a mesh of half its elements, a step twice as long, and Exudyn's N = 64 run at
+the same step); with it stability, the mean radial tip elongation after the spin-up
+(linear theory 1.333e-3 m) and the cost per step.
 
 Timing
 ------
@@ -40,7 +44,8 @@ Timing
   codes are measured in the same run.
 
 Writes ``benchmarks/results/bench_peers.json`` (``bench_peers_quick.json`` with
-``--quick``) and the work-precision plot ``bench_peers_p3.png`` (``_quick``).
+``--quick``) and the work-precision plots ``bench_peers_p3.png`` and ``bench_peers_p4.png``
+(``_quick``).
 """
 
 from __future__ import annotations
@@ -85,7 +90,7 @@ def configs(quick):
             exudyn_p3=[dict(N=16, dt=1e-3, repeats=3), dict(N=32, dt=1e-3, repeats=3),
                        dict(N=16, dt=1e-3, dim=3)],
             elastica_p3=[dict(N=16, dt=5e-5)],
-            jf_p4=[4], p4_revolutions=5, exudyn_p4=[dict(N=16, dt=1e-3)],
+            jf_p4=[(4, 1e-3)], p4_revolutions=5, exudyn_p4=[dict(N=16, dt=1e-3)],
         )
     return dict(
         jf_p1=[1, 4],
@@ -99,8 +104,13 @@ def configs(quick):
                    dict(N=64, dt=1e-3, repeats=3), dict(N=64, dt=5e-4, repeats=3), dict(N=128, dt=1e-3, repeats=3),
                    dict(N=8, dt=1e-3, dim=3), dict(N=16, dt=1e-3, dim=3), dict(N=32, dt=1e-3, dim=3)],
         elastica_p3=[dict(N=16, dt=5e-5), dict(N=32, dt=2.5e-5), dict(N=64, dt=1.25e-5)],
-        # P4 (lumped inertia, ms rho_inf = 0.6, dt = 1e-3); Exudyn 2D generalised-alpha 0.6, dt = 1e-3
-        jf_p4=[4, 16], p4_revolutions=100, exudyn_p4=[dict(N=4, dt=1e-3), dict(N=16, dt=1e-3)],
+        # P4 (N, dt): lumped inertia, ms rho_inf = 0.6; Exudyn 2D generalised-alpha 0.6; Exudyn's
+        # N = 64, dt = 2.5e-4 run checks the reference independently
+        jf_p4=[(2, 2e-3), (2, 1e-3), (3, 2e-3), (3, 1e-3), (4, 3e-3), (4, 2e-3), (4, 1e-3), (4, 5e-4), (4, 4e-4),
+               (8, 1e-3), (8, 5e-4)],
+        p4_revolutions=100,
+        exudyn_p4=[dict(N=4, dt=2e-3), dict(N=4, dt=1e-3), dict(N=8, dt=1e-3), dict(N=16, dt=1e-3), dict(N=32, dt=1e-3),
+                   dict(N=16, dt=5e-4), dict(N=32, dt=5e-4), dict(N=64, dt=2.5e-4)],
     )
 
 
@@ -173,10 +183,14 @@ def jf_p3(cases, t_ref, uy_ref):
     return rows
 
 
-P4 = dict(omega=20.0, t_spin=2.0, dt=1e-3, out_dt=0.01)
+P4 = dict(omega=20.0, t_spin=2.0, out_dt=0.01)
 P4_LINEAR = bd.P3["m"] * P4["omega"] ** 2 * bd.P3["L"] ** 3 / (3 * bd.P3["EA"])  # 1.333e-3 m
 _k = P4["omega"] * np.sqrt(bd.P3["m"] / bd.P3["EA"])
 P4_BAR = float(np.tan(_k * bd.P3["L"]) / _k - bd.P3["L"])  # uniform bar spinning about one end (axial only)
+# the P4 reference (lumped inertia, ms rho_inf = 0.6) and its checks: a mesh of half the
+# elements and a step twice as long
+P4_REFERENCE = dict(N=16, dt=2.5e-4)
+P4_CHECKS = [dict(N=8, dt=2.5e-4), dict(N=16, dt=5e-4)]
 
 
 def p4_t_end(n_rev):
@@ -194,6 +208,21 @@ def p4_summary(t, ur, ut):
                 leadlag_half_p2p_m=float(np.ptp(ut[k]) / 2), leadlag_max_abs_m=float(np.max(np.abs(ut[k]))))
 
 
+def p4_errors(t, ur, ut, ref):
+    """P4's error measure: max_k |u_t(t_k) - u_t,ref(t_k)| / max |u_t,ref| over the whole run (the
+    hub-frame lead-lag tip history, interpolated at the reference's t_k); with it the same for
+    the radial history and the relative error of the mean radial elongation after the spin-up."""
+    t, ur, ut = (np.asarray(a, float) for a in (t, ur, ut))
+    if len(t) < 2 or t[-1] < ref["t"][-1] - 1e-9 or not (np.all(np.isfinite(ur)) and np.all(np.isfinite(ut))):
+        return dict(error=None)
+    tr = ref["t"]
+    k = tr >= P4["t_spin"] - 1e-9
+    ur_i, ut_i = np.interp(tr, t, ur), np.interp(tr, t, ut)
+    return dict(error=float(np.max(np.abs(ut_i - ref["ut"])) / np.max(np.abs(ref["ut"]))),
+                radial_error=float(np.max(np.abs(ur_i - ref["ur"])) / np.max(np.abs(ref["ur"]))),
+                mean_radial_error=float(abs(ur_i[k].mean() - ref["ur"][k].mean()) / abs(ref["ur"][k].mean())))
+
+
 def p4_model(N):
     """P4: P3's beam on a hub spun up about z by a velocity-driven revolute hinge, lumped inertia."""
     import jfvbeam.timefunctions as tf
@@ -208,35 +237,82 @@ def p4_model(N):
     return model, params, ids
 
 
-def jf_p4(Ns, n_rev):
-    c = bd.P3
+def p4_hub_frame_tip(model, ids, sim):
+    """Tip displacement in the hub frame (radial, lead-lag, out of plane), m, at the saved times."""
+    ih = model.node("hub")
+    x, _ = sim.node(ids[-1])
+    return np.einsum("tji,tj->ti", sim.rotation[:, ih], x - sim.position[:, ih]) - np.array([bd.P3["L"], 0.0, 0.0])
+
+
+def p4_steps(n_rev, dt):
+    steps = int(round(p4_t_end(n_rev) / dt))
+    return steps, steps * dt
+
+
+def p4_reference(n_rev, cache_path=None):
+    """Hub-frame tip history of the fine jfvbeam run (P4_REFERENCE) and its distance to the checks
+    (P4_CHECKS), read from ``cache_path`` when it holds the same definition."""
+    key = dict(reference=P4_REFERENCE, checks=P4_CHECKS, revolutions=n_rev, problem=P4, beam=bd.P3)
+    key = json.loads(json.dumps(key))
+    if cache_path and os.path.exists(cache_path):
+        z = np.load(cache_path, allow_pickle=False)
+        meta = json.loads(str(z["meta"]))
+        if meta.get("key") == key:
+            print(f"  P4 reference read from {os.path.relpath(cache_path, ROOT)} ({meta['label']})", flush=True)
+            return dict(t=z["t"], ur=z["ur"], ut=z["ut"]), dict(meta, file=os.path.relpath(cache_path, ROOT))
+
+    def run(cfg):
+        model, params, ids = p4_model(cfg["N"])
+        steps, t_end = p4_steps(n_rev, cfg["dt"])
+        w = time.perf_counter()
+        sim = jf.simulate(model, params, t_end, cfg["dt"], integrator="ms", rho_inf=0.6,
+                          save_every=int(round(P4["out_dt"] / cfg["dt"])))
+        u = p4_hub_frame_tip(model, ids, sim)
+        print(f"  P4 reference run N={cfg['N']} dt={cfg['dt']:g}: {time.perf_counter() - w:.1f} s (incl. compile)",
+              flush=True)
+        return dict(t=np.asarray(sim.time), ur=u[:, 0], ut=u[:, 1])
+
+    ref = run(P4_REFERENCE)
+    meta = dict(key=key, label=f"jfvbeam N={P4_REFERENCE['N']}, dt={P4_REFERENCE['dt']:g}, ms rho_inf=0.6, lumped "
+                               f"inertia, {n_rev:g} revolutions", checks=[])
+    for chk in P4_CHECKS:
+        meta["checks"].append(dict(chk, **p4_errors(**run(chk), ref=ref)))
+    # the mesh check bounds the spatial error; the step check / 3 the time error (second order)
+    meta["error_estimate"] = float(np.hypot(*[c["error"] / (3.0 if c["dt"] > P4_REFERENCE["dt"] else 1.0)
+                                              for c in meta["checks"]]))
+    if cache_path:
+        np.savez(cache_path, t=ref["t"], ur=ref["ur"], ut=ref["ut"], meta=json.dumps(meta))
+        meta["file"] = os.path.relpath(cache_path, ROOT)
+    return ref, meta
+
+
+def jf_p4(cases, n_rev, ref):
     rows = []
-    t_end = p4_t_end(n_rev)
-    steps = int(round(t_end / P4["dt"]))
-    t_end = steps * P4["dt"]
-    for N in Ns:
+    for N, dt in cases:
         model, params, ids = p4_model(N)
-        se = int(round(P4["out_dt"] / P4["dt"]))
+        steps, t_end = p4_steps(n_rev, dt)
         try:
-            res, comp = bd.timed_runs(model, params, t_end, P4["dt"], "ms", [0.6], se)
+            res, comp = bd.timed_runs(model, params, t_end, dt, "ms", [0.6], int(round(P4["out_dt"] / dt)))
         except Exception as e:
-            rows.append(dict(problem="P4", code="jfvbeam", N=N, dt=P4["dt"], failed=repr(e), stable=False))
-            print(f"  jfvbeam P4 N={N}: FAILED {e!r}", flush=True)
+            rows.append(dict(problem="P4", code="jfvbeam", N=N, dt=dt, failed=repr(e), stable=False, error=None))
+            print(f"  jfvbeam P4 N={N} dt={dt:g}: FAILED {e!r}", flush=True)
             continue
         r = res[0.6]
         sim = r["sim"]
-        ih = model.node("hub")
-        x, _ = sim.node(ids[-1])
-        u = np.einsum("tji,tj->ti", sim.rotation[:, ih], x - sim.position[:, ih]) - np.array([c["L"], 0.0, 0.0])
+        u = p4_hub_frame_tip(model, ids, sim)
         ok = sim.status == jf.Status.SUCCESS
         summ = p4_summary(sim.time, u[:, 0], u[:, 1]) if ok else dict(stable=False, failed_at_s=float(sim.time[-1]))
-        rows.append(dict(problem="P4", code="jfvbeam", variant="lumped inertia, ms rho_inf=0.6", N=N, dt=P4["dt"],
+        errs = p4_errors(sim.time, u[:, 0], u[:, 1], ref) if ok else dict(error=None)
+        rows.append(dict(problem="P4", code="jfvbeam", variant="lumped inertia, ms rho_inf=0.6", N=N, dt=dt,
+                         inertia="lumped", integrator="ms", rho_inf=0.6,
                          revolutions=n_rev, t_end=t_end, steps=r["steps"], compile_s=comp, run_s=r["run_s"],
                          cpu_s=r["cpu_s"], ms_per_step=1e3 * r["run_s"] / r["steps"],
                          cpu_ms_per_step=1e3 * r["cpu_s"] / r["steps"], its_per_step=r["its_per_step"],
-                         status=r["status"], **summ))
-        print(f"  jfvbeam P4 N={N:2d}: {rows[-1]['ms_per_step']:.3f} ms/step, compile {bd.fmt(comp, '.1f')} s, "
-              f"mean radial {bd.fmt(summ.get('mean_radial_m'), '.4e')} m, lead-lag +-{bd.fmt(summ.get('leadlag_half_p2p_m'), '.3e')} m",
+                         jacobians_per_step=float(sim.jacobians) / max(int(sim.steps), 1),
+                         status=r["status"], **summ, **errs))
+        print(f"  jfvbeam P4 N={N:2d} dt={dt:<7g}: error {bd.fmt(errs.get('error'), '.2e')}, run {r['run_s']:.3f} s "
+              f"({rows[-1]['ms_per_step']:.3f} ms/step), compile {bd.fmt(comp, '.1f')} s, mean radial "
+              f"{bd.fmt(summ.get('mean_radial_m'), '.4e')} m, lead-lag +-{bd.fmt(summ.get('leadlag_half_p2p_m'), '.3e')} m",
               flush=True)
     return rows
 
@@ -269,7 +345,7 @@ def run_peer(python, script, case, timeout=900):
     return out
 
 
-def peer_rows(python, cfg, t_ref, uy_ref):
+def peer_rows(python, cfg, t_ref, uy_ref, p4_ref=None):
     rows = []
     for prob, script, cases in (("P1", "exudyn_problems.py", cfg["exudyn_p1"]),
                                 ("P3", "exudyn_problems.py", cfg["exudyn_p3"]),
@@ -293,7 +369,8 @@ def peer_rows(python, cfg, t_ref, uy_ref):
             if prob == "P1":
                 row.update(tip_uy=r["tip_uy"], error=(r["tip_uy"] - P1_EXACT) / P1_EXACT)
             elif prob == "P4":
-                row.update(p4_summary(r["t"], r["ur"], r["ut"]), error=None, revolutions=case["revolutions"],
+                row.update(p4_summary(r["t"], r["ur"], r["ut"]), revolutions=case["revolutions"],
+                           **(p4_errors(r["t"], r["ur"], r["ut"], p4_ref) if p4_ref else dict(error=None)),
                            t_end=r.get("t_end"), steps=r["steps"], ms_per_step=1e3 * r["run_s"] / r["steps"],
                            cpu_ms_per_step=1e3 * r["cpu_s"] / r["steps"])
             else:
@@ -305,7 +382,8 @@ def peer_rows(python, cfg, t_ref, uy_ref):
                        newton=r.get("newton"), process_wall_s=r.get("process_wall_s"))
             rows.append(row)
             if prob == "P4":
-                print(f"  {code:10s} P4 N={case['N']:3d}: {row['ms_per_step']:.3f} ms/step, mean radial "
+                print(f"  {code:10s} P4 N={case['N']:3d} dt={case['dt']:<7g}: error {bd.fmt(row.get('error'), '.2e')}, "
+                      f"run {row['run_s']:.3f} s ({row['ms_per_step']:.3f} ms/step), mean radial "
                       f"{bd.fmt(row.get('mean_radial_m'), '.4e')} m, lead-lag +-{bd.fmt(row.get('leadlag_half_p2p_m'), '.3e')} m",
                       flush=True)
                 continue
@@ -333,19 +411,20 @@ def _checked(r, rows):
                and q.get("integrator") == r.get("integrator") and q["dt"] < r["dt"] for q in rows)
 
 
-def comparison(rows):
-    """For every peer P3 row: the cheapest jfvbeam run (run time, compile apart) with an error at most the peer's."""
-    jfr = [r for r in rows if r["problem"] == "P3" and r["code"] == "jfvbeam" and r.get("error") is not None]
+def comparison(rows, problem="P3"):
+    """For every peer row of ``problem`` (P3 or P4): the cheapest jfvbeam run (run time, compile
+    apart) with an error at most the peer's.  Every run of a problem simulates the same time."""
+    jfr = [r for r in rows if r["problem"] == problem and r["code"] == "jfvbeam" and r.get("error") is not None]
     out = []
     for p in rows:
-        if p["problem"] != "P3" or p["code"] == "jfvbeam" or p.get("error") is None:
+        if p["problem"] != problem or p["code"] == "jfvbeam" or p.get("error") is None:
             continue
         cand = [r for r in jfr if r["error"] <= p["error"]]
         rob = [r for r in cand if _robust(r, jfr)]
         best = min(cand, key=lambda r: r["run_s"]) if cand else None
         rb = min(rob, key=lambda r: r["run_s"]) if rob else None
         keys = ("variant", "N", "dt", "error", "run_s", "cpu_s", "compile_s")
-        out.append(dict(peer=p["code"], peer_N=p["N"], peer_dt=p["dt"], peer_error=p["error"], peer_run_s=p["run_s"],
+        out.append(dict(problem=problem, peer=p["code"], peer_N=p["N"], peer_dt=p["dt"], peer_error=p["error"], peer_run_s=p["run_s"],
                         peer_cpu_s=p["cpu_s"],
                         jfvbeam=None if best is None else {k: best[k] for k in keys},
                         jfvbeam_robust=None if rb is None else dict({k: rb[k] for k in keys},
@@ -390,16 +469,22 @@ def print_tables(res):
         bd.table(title, hdr, tab)
     p4 = [r for r in res["rows"] if r["problem"] == "P4"]
     if p4:
-        bd.table(f"P4 spinning blade (hub 0 -> 20 rad/s cosine over 2 s, then {p4[0].get('revolutions')} revolutions, "
-                 f"dt 1e-3; after the spin-up; linear theory {P4_LINEAR:.4e} m, spinning bar {P4_BAR:.4e} m)",
-                 ["code", "N", "stable", "mean radial m", "vs linear", "lead-lag mean m", "lead-lag +- m", "ms/step",
-                  "CPU ms/step", "compile s"],
-                 [[r["code"], r["N"], r.get("stable"), fmt(r.get("mean_radial_m"), ".4e"),
-                   fmt(r.get("mean_radial_vs_linear"), "+.2%"), fmt(r.get("leadlag_mean_m"), ".3e"),
-                   fmt(r.get("leadlag_half_p2p_m"), ".3e"), fmt(r.get("ms_per_step"), ".3f"),
-                   fmt(r.get("cpu_ms_per_step"), ".3f"), fmt(r.get("compile_s"), ".2g")] for r in p4])
-    if res.get("comparison"):
-        bd.table("P3 at equal error: cheapest jfvbeam run (run time, compile apart) with error <= the peer's; robust: "
+        ref = res.get("p4_reference") or {}
+        bd.table(f"P4 spinning blade (hub 0 -> 20 rad/s cosine over 2 s, then {p4[0].get('revolutions')} revolutions; "
+                 f"error: max_k |u_t - u_t,ref| / max |u_t,ref| of the hub-frame lead-lag tip history, u_ref: "
+                 f"{ref.get('label', '-')}, estimated own error {fmt(ref.get('error_estimate'), '.1e')}; means after "
+                 f"the spin-up; linear theory {P4_LINEAR:.4e} m, spinning bar {P4_BAR:.4e} m)",
+                 ["code", "N", "dt", "error", "radial err", "mean radial m", "(rel. err)", "lead-lag +- m", "run s",
+                  "ms/step", "its/step", "compile s"],
+                 [[r["code"], r["N"], fmt(r.get("dt")), fmt(r.get("error"), ".2e"), fmt(r.get("radial_error"), ".1e"),
+                   fmt(r.get("mean_radial_m"), ".5e"), fmt(r.get("mean_radial_error"), ".1e"),
+                   fmt(r.get("leadlag_half_p2p_m"), ".4e"), fmt(r.get("run_s"), ".3g"), fmt(r.get("ms_per_step"), ".3f"),
+                   fmt(r.get("its_per_step"), ".2f"), fmt(r.get("compile_s"), ".2g")] for r in p4])
+    for prob in ("P3", "P4"):
+        comp = [c for c in res.get("comparison", []) if c.get("problem", "P3") == prob]
+        if not comp:
+            continue
+        bd.table(f"{prob} at equal error: cheapest jfvbeam run (run time, compile apart) with error <= the peer's; robust: "
                  "its configuration is no worse at every smaller dt of this grid ('unchecked': the grid has no smaller dt)",
                  ["peer", "N", "dt", "peer error", "peer run s", "jfvbeam run s", "(config, error)", "ratio",
                   "robust run s", "(config, error)", "ratio"],
@@ -411,7 +496,7 @@ def print_tables(res):
                    "-" if not c["jfvbeam_robust"] else f"{c['jfvbeam_robust']['variant'].split(',')[0]} "
                    f"N={c['jfvbeam_robust']['N']} dt={c['jfvbeam_robust']['dt']:g}, {c['jfvbeam_robust']['error']:.1e}"
                    + ("" if c["jfvbeam_robust"].get("checked_at_smaller_dt") else " (unchecked)"),
-                   fmt(c["ratio_run_robust"], ".2f")] for c in res["comparison"]])
+                   fmt(c["ratio_run_robust"], ".2f")] for c in comp])
     g = res.get("at_goal_error")
     if g:
         bd.table(f"P3: cheapest run per code with error <= {GOAL_ERROR:g}", ["code", "config", "error", "run s", "CPU s"],
@@ -479,6 +564,44 @@ def plot(res, path):
     return path
 
 
+def plot_p4(res, path):
+    """P4 work-precision: run time against the lead-lag history error, one line per code and N."""
+    try:
+        import matplotlib
+
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+    except ImportError:
+        return None
+    rows = [r for r in res["rows"] if r["problem"] == "P4" and r.get("error") is not None]
+    if not rows:
+        return None
+    fig, ax = plt.subplots(figsize=(8, 5.5))
+    styles = {"jfvbeam": ("C0", "o"), "Exudyn 2D": ("C3", "s")}
+    for code in dict.fromkeys(r["code"] for r in rows):
+        col, mk = styles.get(code, ("k", "x"))
+        for j, N in enumerate(sorted({r["N"] for r in rows if r["code"] == code})):
+            g = sorted([r for r in rows if r["code"] == code and r["N"] == N], key=lambda r: r["run_s"])
+            ax.loglog([r["run_s"] for r in g], [r["error"] for r in g], mk + "-", color=col, lw=1, ms=6,
+                      alpha=0.5 + 0.5 / (j + 1), label=f"{code} N={N}")
+            for r in g:
+                ax.annotate(f"dt={r['dt']:g}", (r["run_s"], r["error"]), fontsize=6, xytext=(4, 2),
+                            textcoords="offset points", color=col)
+    est = (res.get("p4_reference") or {}).get("error_estimate")
+    if est:
+        ax.axhspan(min(r["error"] for r in rows) / 2, 2 * est, color="0.9", zorder=0)
+    ax.set(xlabel=f"run time [s] for the spin-up and {rows[0].get('revolutions')} revolutions (compile apart)",
+           ylabel="error: max_k |u_t - u_t,ref| / max |u_t,ref| (lead-lag)",
+           title=f"P4 spinning blade work-precision, in one run ({res['meta']['date']})\n"
+                 "grey band: below 2x the reference's own error estimate")
+    ax.grid(True, which="both", alpha=0.3)
+    ax.legend(fontsize=7, loc="lower left", ncol=2)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
 def peer_versions(python):
     try:
         p = subprocess.run([python, "-c", "import importlib.metadata as m, sys, json; print(json.dumps({k: m.version(k) "
@@ -502,12 +625,13 @@ def main(argv=None):
         path = os.path.join(args.out, f"bench_peers{tag}.json")
         with open(path) as fh:
             res = json.load(fh)
-        res["comparison"] = comparison(res["rows"])  # recomputed from the stored rows
+        res["comparison"] = comparison(res["rows"]) + comparison(res["rows"], "P4")  # from the stored rows
         res["at_goal_error"] = at_goal(res["rows"])
         with open(path, "w") as fh:
             json.dump(res, fh, indent=1, default=float)
         print_tables(res)
-        print("wrote", plot(res, os.path.join(args.out, f"bench_peers_p3{tag}.png")))
+        print("wrote", plot(res, os.path.join(args.out, f"bench_peers_p3{tag}.png")),
+              plot_p4(res, os.path.join(args.out, f"bench_peers_p4{tag}.png")))
         return
     parts = set(args.parts.split(","))
     cfg = configs(args.quick)
@@ -536,6 +660,11 @@ def main(argv=None):
                   "PyElastica: run = steps 2..n scaled to n steps, compile = first step (numba), setup = rod + finalize; "
                   "CPU = process CPU time of the same part"},
         "reference": dict(ref_meta, file=ref_path), "rows": []}
+    p4_ref = None
+    if "p4" in parts:
+        print("\nP4 reference", flush=True)
+        p4_ref, res["p4_reference"] = p4_reference(
+            cfg["p4_revolutions"], os.path.join(args.out, f"p4_reference{'_quick' if args.quick else ''}.npz"))
     print(f"jfvbeam vs peers ({'quick' if args.quick else 'full'}); P3 reference {ref_path} ({ref_meta['label']}); "
           f"load {la}", flush=True)
     if have_peers:
@@ -547,15 +676,15 @@ def main(argv=None):
             sub["exudyn_p3"], sub["elastica_p3"] = [], []
         if "p4" not in parts:
             sub["exudyn_p4"] = []
-        res["rows"] += peer_rows(args.peer_python, sub, t_ref, uy_ref)
+        res["rows"] += peer_rows(args.peer_python, sub, t_ref, uy_ref, p4_ref)
     print("\njfvbeam (in process)", flush=True)
     if "p1" in parts:
         res["rows"] += jf_p1(cfg["jf_p1"])
     if "p3" in parts:
         res["rows"] += jf_p3(cfg["jf_p3"], t_ref, uy_ref)
     if "p4" in parts:
-        res["rows"] += jf_p4(cfg["jf_p4"], cfg["p4_revolutions"])
-    res["comparison"] = comparison(res["rows"])
+        res["rows"] += jf_p4(cfg["jf_p4"], cfg["p4_revolutions"], p4_ref)
+    res["comparison"] = comparison(res["rows"]) + comparison(res["rows"], "P4")
     res["at_goal_error"] = at_goal(res["rows"])
     res["meta"]["total_wall_s"] = time.perf_counter() - t0
     res["meta"]["load_avg_end"] = bd.load_avg()
@@ -564,7 +693,9 @@ def main(argv=None):
     print_tables(res)
     tag = "_quick" if args.quick else ""
     png = plot(res, os.path.join(args.out, f"bench_peers_p3{tag}.png"))
+    png4 = plot_p4(res, os.path.join(args.out, f"bench_peers_p4{tag}.png"))
     res["meta"]["plot"] = os.path.relpath(png, ROOT) if png else None
+    res["meta"]["plot_p4"] = os.path.relpath(png4, ROOT) if png4 else None
     path = os.path.join(args.out, f"bench_peers{tag}.json")
     with open(path, "w") as fh:
         json.dump(res, fh, indent=1, default=float)

@@ -35,8 +35,9 @@ from jfvbeam.analyses.stability import growth_rate  # noqa: E402
 from jfvbeam.examples import windmill as W  # noqa: E402
 
 HERE = os.path.dirname(os.path.abspath(__file__))
-OPTS = jf.NewtonOptions(rtol=1e-8, xtol=1e-8, max_iter=25, jacobian_reuse=12, keep_across_steps=True)  # simulate's
-# default since session 12 (session 8-11 figures: NewtonOptions(jacobian_reuse=2), a fresh Jacobian every other iteration)
+OPTS = jf.NewtonOptions(rtol=1e-8, xtol=1e-8, max_iter=25, jacobian_reuse=30, keep_across_steps=True)  # simulate's
+# default (jacobian_reuse 12 in session 12, 30 since session 13; session 8-11 figures: NewtonOptions(jacobian_reuse=2),
+# a fresh Jacobian every other iteration)
 
 
 def _model(blades, air):

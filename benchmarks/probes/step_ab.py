@@ -22,8 +22,8 @@ traced; each variant is traced with its own model, so one process holds both pro
   co-rotated with the nodes; session 12);
 * ``keep_jacobian``: session 10's default Newton (``jacobian_reuse=4``, a fresh
   factorisation at each step's first iteration) / ``simulate``'s default since session 11
-  (``jacobian_reuse=12, keep_across_steps=True``: the factorisation carried from step to
-  step).
+  (``keep_across_steps=True``: the factorisation carried from step to step;
+  ``jacobian_reuse`` 12 in session 11, 30 since session 13).
 
 Problems: P5 and P6 of ``bench_dynamics``, P6c (P6 with consistent beam inertia), P3 (the
 step-loaded cantilever, consistent inertia, generalised-alpha at dt = 2e-3: bench_peers'

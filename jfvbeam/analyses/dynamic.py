@@ -951,7 +951,7 @@ def trajectory(model: Model, params: Params, t_end: float, dt: float, *, integra
 
 def simulate(model: Model, params: Params, t_end: float, dt: float, *, integrator: str = "ms", rho_inf: float = 0.6,
              save_every: int = 1, max_cuts: int = 6,
-             newton_options: NewtonOptions = NewtonOptions(rtol=1e-8, xtol=1e-8, max_iter=25, jacobian_reuse=12,
+             newton_options: NewtonOptions = NewtonOptions(rtol=1e-8, xtol=1e-8, max_iter=25, jacobian_reuse=30,
                                                            keep_across_steps=True),
              progress: bool = False, raise_on_failure: bool = True, state: State | None = None,
              restart: Restart | None = None, error_tol: float | None = None) -> Simulation:
@@ -962,7 +962,7 @@ def simulate(model: Model, params: Params, t_end: float, dt: float, *, integrato
     radius (ms, galpha).  Outputs every ``save_every`` steps.
 
     Newton (default: modified Newton, as MBDyn's): the factorised Jacobian is carried from
-    step to step (``keep_across_steps``) and refreshed after ``jacobian_reuse`` = 12
+    step to step (``keep_across_steps``) and refreshed after ``jacobian_reuse`` = 30
     iterations with it, after an iteration that contracted by less than half, when the
     step size changes, or when the last step contracted slowly; ``Simulation.jacobians``
     counts them (``jacobian_reuse=1``: full Newton).  A step has converged when its scaled
