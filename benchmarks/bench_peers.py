@@ -2,7 +2,7 @@
 
 Run from the repository root::
 
-    .venv/bin/python benchmarks/bench_peers.py                 # full run (about 8 min on 2 busy cores)
+    .venv/bin/python benchmarks/bench_peers.py                 # full run (about 13 min on 2 quiet cores)
     .venv/bin/python benchmarks/bench_peers.py --quick         # reduced sizes (about 1.5 min)
     .venv/bin/python benchmarks/bench_peers.py --peer-python /work/peers_venv/bin/python
 
@@ -95,10 +95,15 @@ def configs(quick):
     return dict(
         jf_p1=[1, 4],
         # (inertia, N, integrator, dt), rho_inf = 0.6; each (N, dt) compiles once
-        jf_p3=[("lumped", 4, "ms", 2e-3), ("consistent", 4, "galpha", 2e-3), ("consistent", 4, "galpha", 1e-3),
-               ("consistent", 8, "ms", 2e-3), ("consistent", 8, "ms", 1e-3), ("consistent", 8, "ms", 5e-4),
-               ("lumped", 8, "ms", 1e-3), ("lumped", 12, "ms", 1e-3), ("lumped", 12, "ms", 5e-4),
-               ("lumped", 16, "ms", 1e-3)],
+        jf_p3=[("lumped", 2, "ms", 4e-3), ("lumped", 2, "ms", 2e-3),
+               ("lumped", 4, "ms", 5e-3), ("lumped", 4, "ms", 4e-3), ("lumped", 4, "ms", 2e-3),
+               ("consistent", 4, "galpha", 2e-3), ("consistent", 4, "galpha", 1e-3),
+               ("consistent", 8, "ms", 1e-3), ("consistent", 8, "ms", 5e-4),
+               ("consistent", 8, "galpha", 1e-3), ("consistent", 8, "galpha", 8e-4),
+               ("consistent", 8, "galpha", 6.25e-4), ("consistent", 8, "galpha", 5e-4),
+               ("lumped", 8, "ms", 1e-3), ("lumped", 8, "ms", 5e-4),
+               ("lumped", 10, "ms", 1e-3), ("lumped", 10, "ms", 5e-4),
+               ("lumped", 12, "ms", 1e-3), ("lumped", 12, "ms", 5e-4)],
         exudyn_p1=[dict(N=1), dict(N=4), dict(N=16), dict(N=64), dict(N=4, dim=3), dict(N=16, dim=3), dict(N=64, dim=3)],
         exudyn_p3=[dict(N=8, dt=1e-3, repeats=3), dict(N=16, dt=1e-3, repeats=3), dict(N=32, dt=1e-3, repeats=3),
                    dict(N=64, dt=1e-3, repeats=3), dict(N=64, dt=5e-4, repeats=3), dict(N=128, dt=1e-3, repeats=3),
@@ -106,8 +111,9 @@ def configs(quick):
         elastica_p3=[dict(N=16, dt=5e-5), dict(N=32, dt=2.5e-5), dict(N=64, dt=1.25e-5)],
         # P4 (N, dt): lumped inertia, ms rho_inf = 0.6; Exudyn 2D generalised-alpha 0.6; Exudyn's
         # N = 64, dt = 2.5e-4 run checks the reference independently
-        jf_p4=[(2, 2e-3), (2, 1e-3), (3, 2e-3), (3, 1e-3), (4, 3e-3), (4, 2e-3), (4, 1e-3), (4, 5e-4), (4, 4e-4),
-               (8, 1e-3), (8, 5e-4)],
+        # (N, dt); dt a divisor of the 0.01 s output interval or nearly
+        jf_p4=[(2, 3e-3), (2, 2e-3), (2, 1e-3), (3, 2e-3), (3, 1.25e-3), (3, 1e-3), (3, 5e-4), (4, 2e-3),
+               (4, 1e-3), (4, 5e-4), (4, 4e-4), (8, 1e-3), (8, 5e-4)],
         p4_revolutions=100,
         exudyn_p4=[dict(N=4, dt=2e-3), dict(N=4, dt=1e-3), dict(N=8, dt=1e-3), dict(N=16, dt=1e-3), dict(N=32, dt=1e-3),
                    dict(N=16, dt=5e-4), dict(N=32, dt=5e-4), dict(N=64, dt=2.5e-4)],
@@ -213,14 +219,16 @@ def p4_errors(t, ur, ut, ref):
     hub-frame lead-lag tip history, interpolated at the reference's t_k); with it the same for
     the radial history and the relative error of the mean radial elongation after the spin-up."""
     t, ur, ut = (np.asarray(a, float) for a in (t, ur, ut))
-    if len(t) < 2 or t[-1] < ref["t"][-1] - 1e-9 or not (np.all(np.isfinite(ur)) and np.all(np.isfinite(ut))):
+    # a run ends at round(t_end / dt) steps: within half a step of the reference's end
+    if len(t) < 2 or t[-1] < ref["t"][-1] - P4["out_dt"] or not (np.all(np.isfinite(ur)) and np.all(np.isfinite(ut))):
         return dict(error=None)
-    tr = ref["t"]
+    c = ref["t"] <= t[-1] + 1e-9  # the reference's outputs the run covers
+    tr, rr, rt = ref["t"][c], ref["ur"][c], ref["ut"][c]
     k = tr >= P4["t_spin"] - 1e-9
     ur_i, ut_i = np.interp(tr, t, ur), np.interp(tr, t, ut)
-    return dict(error=float(np.max(np.abs(ut_i - ref["ut"])) / np.max(np.abs(ref["ut"]))),
-                radial_error=float(np.max(np.abs(ur_i - ref["ur"])) / np.max(np.abs(ref["ur"]))),
-                mean_radial_error=float(abs(ur_i[k].mean() - ref["ur"][k].mean()) / abs(ref["ur"][k].mean())))
+    return dict(error=float(np.max(np.abs(ut_i - rt)) / np.max(np.abs(rt))),
+                radial_error=float(np.max(np.abs(ur_i - rr)) / np.max(np.abs(rr))),
+                mean_radial_error=float(abs(ur_i[k].mean() - rr[k].mean()) / abs(rr[k].mean())))
 
 
 def p4_model(N):

@@ -123,8 +123,9 @@ def spinning_blade():
 
 def test_kept_factors_turn_with_a_spinning_rotor(monkeypatch):
     """Factors kept across steps are applied co-rotated with the nodes: on a rotor turning
-    0.02 rad per step they stay good for more steps (measured 0.28 against 0.42 Jacobians
-    and 3.3 against 4.8 iterations per step), and the motion matches full Newton's."""
+    0.02 rad per step they stay good for more steps (measured with ``jacobian_reuse`` 30:
+    0.13 against 0.32 Jacobians and 3.6 against 4.9 iterations per step), and the motion
+    matches full Newton's."""
     from jfvbeam.analyses import dynamic
 
     t_end, dt = 0.6, 1e-3
