@@ -512,13 +512,21 @@ def print_tables(res):
                    fmt(v["cpu_s"], ".3g")] for k, v in g.items()])
 
 
-def plot(res, path):
+def _pyplot():
+    """matplotlib's pyplot on the Agg backend, or None where matplotlib is missing."""
     try:
         import matplotlib
 
         matplotlib.use("Agg")
         import matplotlib.pyplot as plt
     except ImportError:
+        return None
+    return plt
+
+
+def plot(res, path):
+    plt = _pyplot()
+    if plt is None:
         return None
     rows = [r for r in res["rows"] if r["problem"] == "P3" and r.get("error") is not None]
     if not rows:
@@ -574,12 +582,8 @@ def plot(res, path):
 
 def plot_p4(res, path):
     """P4 work-precision: run time against the lead-lag history error, one line per code and N."""
-    try:
-        import matplotlib
-
-        matplotlib.use("Agg")
-        import matplotlib.pyplot as plt
-    except ImportError:
+    plt = _pyplot()
+    if plt is None:
         return None
     rows = [r for r in res["rows"] if r["problem"] == "P4" and r.get("error") is not None]
     if not rows:
