@@ -110,8 +110,8 @@ def configs(quick):
                    dict(N=8, dt=1e-3, dim=3), dict(N=16, dt=1e-3, dim=3), dict(N=32, dt=1e-3, dim=3)],
         elastica_p3=[dict(N=16, dt=5e-5), dict(N=32, dt=2.5e-5), dict(N=64, dt=1.25e-5)],
         # P4 (N, dt): lumped inertia, ms rho_inf = 0.6; Exudyn 2D generalised-alpha 0.6; Exudyn's
-        # N = 64, dt = 2.5e-4 run checks the reference independently
-        # (N, dt); dt a divisor of the 0.01 s output interval or nearly
+        # N = 64, dt = 2.5e-4 run checks the reference independently; each dt divides the
+        # 0.01 s output interval, or nearly
         jf_p4=[(2, 3e-3), (2, 2e-3), (2, 1e-3), (3, 2e-3), (3, 1.25e-3), (3, 1e-3), (3, 5e-4), (4, 2e-3),
                (4, 1e-3), (4, 5e-4), (4, 4e-4), (8, 1e-3), (8, 5e-4)],
         p4_revolutions=100,
