@@ -219,10 +219,11 @@ def p4_errors(t, ur, ut, ref):
     hub-frame lead-lag tip history, interpolated at the reference's t_k); with it the same for
     the radial history and the relative error of the mean radial elongation after the spin-up."""
     t, ur, ut = (np.asarray(a, float) for a in (t, ur, ut))
-    # a run ends at round(t_end / dt) steps: within half a step of the reference's end
+    # a run ends at round(t_end / dt) steps, so up to half a step before the reference: accept
+    # an end within one output interval, and compare over the reference outputs it covers
     if len(t) < 2 or t[-1] < ref["t"][-1] - P4["out_dt"] or not (np.all(np.isfinite(ur)) and np.all(np.isfinite(ut))):
         return dict(error=None)
-    c = ref["t"] <= t[-1] + 1e-9  # the reference's outputs the run covers
+    c = ref["t"] <= t[-1] + 1e-9
     tr, rr, rt = ref["t"][c], ref["ur"][c], ref["ut"][c]
     k = tr >= P4["t_spin"] - 1e-9
     ur_i, ut_i = np.interp(tr, t, ur), np.interp(tr, t, ut)
