@@ -1,8 +1,9 @@
 """Process-wide JAX settings: float64, the persistent compilation cache, fast compiles;
 per-program XLA options of the library's large programs (:func:`jit`).
 
-Set ``JFVBEAM_NO_CACHE=1`` to leave the compilation cache off, or ``JFVBEAM_CACHE_DIR``
-to move it (default ``~/.cache/jfvbeam/jax``).
+Set ``JFVBEAM_NO_CACHE=1`` to leave the compilation cache (and :mod:`jfvbeam.programs`'
+lowered programs) off, or ``JFVBEAM_CACHE_DIR`` to move it (default
+``~/.cache/jfvbeam/jax``).
 
 Set ``JFVBEAM_FAST_COMPILE=1`` (in the environment, before the first JAX computation of
 the process) to compile with XLA's backend optimisation level 0 and without the CPU
@@ -50,11 +51,17 @@ def compiler_options():
     return opts
 
 
-def jit(fn, **kwargs):
-    """``jax.jit`` with :func:`compiler_options`."""
-    opts = compiler_options()
+def jit(fn, once=False, **kwargs):
+    """``jax.jit`` with :func:`compiler_options`.  ``once``: a program run once per call of
+    the library (the time loop's consistent start) is compiled at XLA's backend optimisation
+    level 0: the windmill's start compiles in 1.1 s instead of 2.3 s and runs in 2.3
+    instead of 1.7 ms (``benchmarks/README.md``, "the windmill's first call")."""
+    opts = dict(compiler_options())
+    if once and opts:
+        opts["xla_backend_optimization_level"] = 0
     return jax.jit(fn, compiler_options=opts, **kwargs) if opts else jax.jit(fn, **kwargs)
 
+_dir = None
 if not os.environ.get("JFVBEAM_NO_CACHE"):
     _dir = os.environ.get("JFVBEAM_CACHE_DIR", os.path.join(os.path.expanduser("~"), ".cache", "jfvbeam", "jax"))
     try:
@@ -64,7 +71,12 @@ if not os.environ.get("JFVBEAM_NO_CACHE"):
         jax.config.update("jax_persistent_cache_min_compile_time_secs", 0.2)
         jax.config.update("jax_persistent_cache_min_entry_size_bytes", 0)
     except Exception:  # a read-only home must not break the library
-        pass
+        _dir = None
+
+
+def cache_dir():
+    """The persistent cache's folder (also of :mod:`jfvbeam.programs`), or ``None`` (off)."""
+    return _dir
 
 try:  # limit an already-loaded OpenBLAS too (threadpoolctl is optional)
     from threadpoolctl import threadpool_limits as _tl

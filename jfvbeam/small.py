@@ -1,5 +1,5 @@
 """Products of small matrices and vectors (3x3 frames, a joint's few rows) written as
-broadcast multiply-adds.
+one broadcast multiply and a sum.
 
 On CPU, XLA runs every matrix product (``@``, ``einsum``) as a kernel of its own, however
 small, while it fuses element-wise arithmetic into a few loop kernels.  Inside a time step
@@ -13,6 +13,14 @@ tangents of 9 quadrature points per beam) run faster with XLA's dot kernels: the
 inside ``with small.products(fused=False)``.  Set :data:`FUSED` to ``False`` (before tracing)
 to get plain ``@`` products everywhere, for side-by-side measurements
 (``benchmarks/probes/step_ab.py fused``).
+
+:data:`REDUCE` (``True``) writes a product as ``sum(A[..., :, :, None] * B[..., None, :, :],
+axis)``; ``False`` unrolls the sum into multiply-adds, one per inner index, as until
+session 15.  The sum traces to a third of the operations (the windmill's time loop: 8 700
+instead of 15 400 jaxpr equations) and XLA fuses it as well: P3-P6 steps take 0.76-0.99x
+the time at N = 4 and 16 and their first calls are 1.5-6 s shorter
+(``benchmarks/probes/step_ab.py reduce``; the element-last beam kernel,
+:mod:`jfvbeam.elements.beam3_batched`, follows the same switch).
 """
 
 from __future__ import annotations
@@ -22,6 +30,7 @@ import contextlib
 import jax.numpy as jnp
 
 FUSED = True
+REDUCE = True
 
 
 @contextlib.contextmanager
@@ -41,6 +50,8 @@ def mv(A, v):
     """``A v``: (..., n, m) times (..., m)."""
     if not FUSED:
         return (A @ v[..., None])[..., 0]
+    if REDUCE:
+        return jnp.sum(A * v[..., None, :], -1)
     return sum(A[..., :, k] * v[..., None, k] for k in range(A.shape[-1]))
 
 
@@ -48,6 +59,8 @@ def mtv(A, v):
     """``A^T v``: (..., m, n) transposed times (..., m)."""
     if not FUSED:
         return (jnp.swapaxes(A, -1, -2) @ v[..., None])[..., 0]
+    if REDUCE:
+        return jnp.sum(A * v[..., :, None], -2)
     return sum(A[..., k, :] * v[..., k, None] for k in range(A.shape[-2]))
 
 
@@ -55,6 +68,8 @@ def mm(A, B):
     """``A B``: (..., n, m) times (..., m, p)."""
     if not FUSED:
         return A @ B
+    if REDUCE:
+        return jnp.sum(A[..., :, :, None] * B[..., None, :, :], -2)
     return sum(A[..., :, k, None] * B[..., None, k, :] for k in range(A.shape[-1]))
 
 
@@ -62,6 +77,8 @@ def mtm(A, B):
     """``A^T B``: (..., m, n) transposed times (..., m, p)."""
     if not FUSED:
         return jnp.swapaxes(A, -1, -2) @ B
+    if REDUCE:
+        return jnp.sum(A[..., :, :, None] * B[..., :, None, :], -3)
     return sum(A[..., k, :, None] * B[..., k, None, :] for k in range(A.shape[-2]))
 
 

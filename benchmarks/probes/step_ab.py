@@ -8,6 +8,8 @@ traced; each variant is traced with its own model, so one process holds both pro
   below 64 beams) / 1 (the element-last kernel at every size; 2026-12-18, session 9);
 * ``fused``: ``small.FUSED`` False (kinematics, rigid-body inertia and joints with ``@``
   products) / True (broadcast multiply-adds that XLA fuses; session 10);
+* ``reduce``: ``small.REDUCE`` False (fused products unrolled into multiply-adds) / True
+  (one broadcast multiply and a sum per product; session 15);
 * ``select_cond``: ``dynamic.SELECT_BY_COND`` False (a select per carry array to keep a
   converged step or the failed attempt) / True (one ``lax.cond``; session 11);
 * ``newton_tol``: ``simulate``'s Newton tolerances (``rtol`` and ``xtol``) 1e-10 (the
@@ -52,6 +54,7 @@ from jfvbeam.analyses import dynamic  # noqa: E402
 _tol = lambda t: jf.NewtonOptions(rtol=t, xtol=t, max_iter=25, jacobian_reuse=4)  # noqa: E731
 SWITCHES = {"element_last": (dynamic, "STEP_BATCHED_MIN_ELEMENTS", (64, 1)),
             "fused": (small, "FUSED", (False, True)),
+            "reduce": (small, "REDUCE", (False, True)),
             "select_cond": (dynamic, "SELECT_BY_COND", (False, True)),
             "pivots": (dense, ("lu_factor", "lu_solve"), ((jsl.lu_factor, jsl.lu_solve), (dense.lu_factor, dense.lu_solve))),
             "inverse_blocks": (banded, "INVERSE_BLOCKS", (False, True)),

@@ -17,7 +17,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from .. import _config, assembly
+from .. import assembly, programs
 from ..model import Model, Params
 from ..state import initial_state
 from .static import _linear_system, _terms
@@ -65,7 +65,7 @@ def _matrices(model: Model):
 def solve_buckling(model: Model, params: Params, n_modes: int | None = None) -> BucklingResult:
     """Critical load factors of the reference load ``params.loads`` and buckling modes."""
     model.require_grounded("buckling analysis")
-    fn = model.cached("buckling", lambda mv: _config.jit(_matrices(mv)))
+    fn = model.cached("buckling", lambda mv: programs.jit(mv, "buckling", _matrices(mv)))
     K0, Ks = (np.asarray(a) for a in fn(params))
     free = model.free_dofs
     # equilibrate K0 (rows, columns) before solving: shear-stiff sections give entries

@@ -25,7 +25,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from .. import _config, assembly, banded, integrators, small, timefunctions
+from .. import _config, assembly, banded, integrators, programs, small, timefunctions
 from ..elements import beam3, inertia, joints, loads
 from ..errors import SolverError, Status
 from ..implicit import implicit_root, least_squares
@@ -1015,13 +1015,15 @@ def simulate(model: Model, params: Params, t_end: float, dt: float, *, integrato
     # two programs: the consistent start (initial accelerations and multipliers), compiled
     # once per model and integrator whatever the run's length, and the stepping loop
     kept = kept_factorization(model, newton_options)
-    init = model.cached(("dynamic-initial", integrator, kept),
-                        lambda mv: _config.jit(lambda p, s, h: _initial_carry(mv, integrator, p, s, h, kept)))
+    # (kept on disk as lowered programs, jfvbeam.programs, except with a progress callback)
+    init_key = ("dynamic-initial", integrator, kept)
+    init = model.cached(init_key, lambda mv: programs.jit(
+        mv, init_key, lambda p, s, h: _initial_carry(mv, integrator, p, s, h, kept), once=True))
 
     def build(mv):
         go = _runner(mv, integrator, newton_options, int(save_every), n_out_b, n_out_b * int(save_every),
                      int(max_cuts), bool(progress), False, error_control=control)
-        return init, _config.jit(go.resume)
+        return init, _config.jit(go.resume) if progress else programs.jit(mv, key, go.resume)
 
     fns = model.cached(key, build)
     if restart is None:

@@ -17,7 +17,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from .. import _config, assembly
+from .. import assembly, programs
 from ..elements import beam3, inertia
 from ..model import Model, Params
 from ..state import State, initial_state
@@ -91,7 +91,7 @@ class ModalResult:
 
 def _jitted_linearize(model: Model):
     """``jax.jit`` of :func:`linearize` for this model (cached on it)."""
-    return model.cached("linearize", lambda mv: _config.jit(lambda p, s, m: linearize(mv, p, s, m)))
+    return model.cached("linearize", lambda mv: programs.jit(mv, "linearize", lambda p, s, m: linearize(mv, p, s, m)))
 
 
 def _label(shape, R, L):

@@ -1,0 +1,214 @@
+"""The library's large programs, kept on disk as lowered programs (``jax.export``) so that a
+new process calling the same model skips tracing.
+
+JAX's persistent compilation cache (:mod:`jfvbeam._config`) keys the compiled code by the
+lowered program, so every new process still traces and lowers the model before it can read
+the cache: for the windmill's time loop and consistent start that is 4-5 s of the 5 s a
+cached first call took on the 2-core development machine.  :func:`jit` stores the lowered
+program itself under a key of everything that decides it; a later process with the same
+key reads it back (milliseconds) and compiles it, which the compilation cache turns into a
+read (``benchmarks/probes/first_call_windmill.py``).
+
+The key (SHA-256) covers: the library's source files, the versions of JAX and jaxlib and
+the backend, the library's module switches (upper-case module constants of plain values),
+JAX's numerics settings, every field of the model (arrays by content), the program's name
+and static options, and the structure, shapes and dtypes of its arguments.  Parameter
+values are arguments, never part of the key.  A program that cannot be exported (a host
+callback) or a model field of an unknown type falls back to plain :func:`_config.jit`;
+so does an unreadable file, which is then written anew.
+
+Stored in ``<cache dir>/programs`` (``JFVBEAM_CACHE_DIR``, default
+``~/.cache/jfvbeam/jax``); off, like the compilation cache, with ``JFVBEAM_NO_CACHE=1``,
+or with :data:`ENABLED` set to ``False``.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import hashlib
+import importlib
+import os
+import pathlib
+import pickle
+
+import jax
+import numpy as np
+
+from . import _config
+
+ENABLED = True
+_FORMAT = b"jfvbeam-program-1"
+_library = None
+
+
+def directory():
+    """Where programs are kept, or ``None`` (disk programs off)."""
+    root = _config.cache_dir()
+    return None if root is None or not ENABLED else os.path.join(root, "programs")
+
+
+def _library_digest():
+    global _library
+    if _library is None:
+        h = hashlib.sha256(_FORMAT)
+        root = pathlib.Path(__file__).parent
+        for path in sorted(root.rglob("*.py")):
+            h.update(str(path.relative_to(root)).encode() + b"\0" + path.read_bytes() + b"\0")
+        import jaxlib
+
+        h.update(f"{jax.__version__} {jaxlib.__version__} {jax.default_backend()}".encode())
+        _library = h.hexdigest()
+    return _library
+
+
+def _plain(v):
+    return v is None or isinstance(v, (bool, int, float, str)) or (
+        isinstance(v, tuple) and all(_plain(x) for x in v))
+
+
+# the modules whose code is traced into the programs (their switches enter the key; the
+# examples, I/O and plotting modules only build models or read results)
+_TRACED = ("_config", "airfoils", "assembly", "banded", "dense", "implicit", "integrators", "model", "newton",
+           "rotations", "sections", "small", "state", "timefunctions")
+
+
+def _switches():
+    """The traced modules' switches as they are now (step_ab-style experiments change them),
+    the same whichever modules the process has imported."""
+    names = [f"jfvbeam.{m}" for m in _TRACED]
+    for pkg in ("elements", "analyses"):
+        folder = pathlib.Path(__file__).parent / pkg
+        names += sorted(f"jfvbeam.{pkg}.{p.stem}" for p in folder.glob("*.py") if p.stem != "__init__")
+    items = []
+    for name in names:
+        for k, v in sorted(vars(importlib.import_module(name)).items()):
+            if k.isupper() and _plain(v):
+                items.append((name, k, v))
+    return repr(items)
+
+
+def fingerprint(obj, h=None):
+    """Feed ``obj`` (a model, options, a tuple of them) into the hash ``h``: dataclasses and
+    named tuples by type and fields, arrays by dtype, shape and bytes, plain values by
+    ``repr``.  Raises ``TypeError`` for anything else (no disk program then)."""
+    h = hashlib.sha256() if h is None else h
+    t = type(obj)
+    if obj is None or isinstance(obj, (bool, int, float, str, np.generic)):
+        h.update(f"{t.__name__}:{obj!r};".encode())
+    elif isinstance(obj, np.ndarray):
+        h.update(f"nd:{obj.dtype.str}:{obj.shape};".encode())
+        h.update(np.ascontiguousarray(obj).tobytes())
+    elif dataclasses.is_dataclass(obj) and not isinstance(obj, type):
+        h.update(f"dc:{t.__module__}.{t.__qualname__}(".encode())
+        for f in dataclasses.fields(obj):
+            if not f.name.startswith("_"):
+                h.update(f.name.encode() + b"=")
+                fingerprint(getattr(obj, f.name), h)
+        h.update(b")")
+    elif isinstance(obj, tuple) and hasattr(t, "_fields"):
+        h.update(f"nt:{t.__module__}.{t.__qualname__}(".encode())
+        for name, v in zip(t._fields, obj):
+            h.update(name.encode() + b"=")
+            fingerprint(v, h)
+        h.update(b")")
+    elif isinstance(obj, (tuple, list)):
+        h.update(f"{t.__name__}[{len(obj)}](".encode())
+        for v in obj:
+            fingerprint(v, h)
+        h.update(b")")
+    elif isinstance(obj, dict):
+        h.update(f"dict[{len(obj)}](".encode())
+        for k in sorted(obj, key=repr):
+            fingerprint(k, h)
+            fingerprint(obj[k], h)
+        h.update(b")")
+    else:
+        raise TypeError(f"no fingerprint for {t.__qualname__}")
+    return h
+
+
+def _key(model, name, leaves, treedef):
+    h = hashlib.sha256(_library_digest().encode())
+    h.update(_switches().encode())
+    h.update(repr((jax.config.jax_enable_x64, jax.config.jax_default_matmul_precision,
+                   jax.config.jax_numpy_dtype_promotion)).encode())
+    fingerprint(model, h)
+    fingerprint(name, h)
+    h.update(str(treedef).encode())
+    h.update(repr([str(jax.typeof(x)) for x in leaves]).encode())
+    return h.hexdigest()
+
+
+def _read(path):
+    from jax import export
+
+    with open(path, "rb") as f:
+        blob = f.read()
+    if not blob.startswith(_FORMAT):
+        raise ValueError("not a jfvbeam program")
+    out_tree, body = pickle.loads(blob[len(_FORMAT):])
+    return export.deserialize(bytearray(body)), out_tree
+
+
+def _write(path, exported, out_tree):
+    os.makedirs(os.path.dirname(path), exist_ok=True)
+    tmp = f"{path}.{os.getpid()}.tmp"
+    with open(tmp, "wb") as f:
+        f.write(_FORMAT + pickle.dumps((out_tree, bytes(exported.serialize()))))
+    os.replace(tmp, path)  # atomic: a concurrent reader sees the old file or the new one
+
+
+def _exported(model, name, fn, args, once):
+    """``(call, ...)``: the program of ``fn`` at ``args``' structure from disk, or traced,
+    exported and stored; ``None`` where that is not possible."""
+    folder = directory()
+    if folder is None:
+        return None
+    leaves, treedef = jax.tree_util.tree_flatten(args)
+    try:
+        path = os.path.join(folder, _key(model, name, leaves, treedef) + ".jfx")
+    except TypeError:
+        return None
+    try:
+        exported, out_tree = _read(path)
+    except Exception:  # absent, unreadable or of another format: trace it anew
+        from jax import export
+
+        out = []
+
+        def flat(*lv):
+            res = jax.tree_util.tree_flatten(fn(*jax.tree_util.tree_unflatten(treedef, lv)))
+            out.append(res[1])
+            return res[0]
+
+        try:
+            exported = export.export(jax.jit(flat))(*leaves)
+        except Exception:  # host callbacks, or an error that plain jit will report
+            return None
+        out_tree = out[0]
+        try:
+            _write(path, exported, out_tree)
+        except Exception:  # a read-only or full disk must not break the run
+            pass
+    compiled = _config.jit(exported.call, once=once)
+    return lambda *a: jax.tree_util.tree_unflatten(out_tree, compiled(*jax.tree_util.tree_leaves(a)))
+
+
+def jit(model, name, fn, once=False):
+    """``fn`` (a pure function of arrays, closing over ``model`` and the static options in
+    ``name``) compiled like :func:`_config.jit` (``once`` as there), its lowered program
+    kept on disk under the key described in the module docstring.  ``name`` must name
+    everything static that ``fn`` closes over besides ``model``."""
+    plain = _config.jit(fn, once=once)
+    programs = {}
+
+    def call(*args):
+        if directory() is None:
+            return plain(*args)
+        leaves, treedef = jax.tree_util.tree_flatten(args)
+        sig = (treedef, tuple(str(jax.typeof(x)) for x in leaves))
+        if sig not in programs:
+            programs[sig] = _exported(model, name, fn, args, once) or plain
+        return programs[sig](*args)
+
+    return call

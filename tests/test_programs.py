@@ -1,0 +1,116 @@
+"""Lowered programs kept on disk (jfvbeam.programs): a new model of the same topology reads
+the time loop back instead of tracing it, and the run is bit for bit the traced one's."""
+
+import numpy as np
+import pytest
+
+import jfvbeam as jf
+from jfvbeam import _config, programs
+
+
+def pendulum(stiff=1e7):
+    """A 2-element arm on a revolute hinge with a spherical link to a bob (benchmarks/probes/
+    first_call_pendulum.py)."""
+    sec = jf.Section.from_constants(stiff, 1e6, 1e6, 1e3, 1e3, 1e3,
+                                    mass=jf.MassProperties(1.0, (0.0, 0.0), np.diag([2e-4, 1e-4, 1e-4])))
+    b = jf.ModelBuilder()
+    ids = b.add_beam_line("arm", (0, 0, 0), (1, 0, 0), 2, sec)
+    b.add_node("bob", (1.2, 0, 0))
+    b.add_revolute_hinge("pivot", ids[0], None, axis=(0, 1, 0))
+    b.add_spherical_hinge("link", ids[-1], "bob")
+    b.add_body(ids[-1], 0.5)
+    b.add_body("bob", 0.2, inertia=np.diag([1e-3, 1e-3, 1e-3]))
+    b.set_gravity((0, 0, -9.81))
+    return b.build()
+
+
+@pytest.fixture
+def disk(tmp_path, monkeypatch):
+    """Programs kept in a fresh folder; reads and writes counted."""
+    monkeypatch.setattr(_config, "_dir", str(tmp_path))
+    monkeypatch.setattr(programs, "ENABLED", True)
+    counts = {"read": 0, "written": 0}
+    read, write = programs._read, programs._write
+
+    def counted_read(path):
+        out = read(path)
+        counts["read"] += 1
+        return out
+
+    def counted_write(*a):
+        counts["written"] += 1
+        return write(*a)
+
+    monkeypatch.setattr(programs, "_read", counted_read)
+    monkeypatch.setattr(programs, "_write", counted_write)
+    return tmp_path / "programs", counts
+
+
+def test_a_new_model_reads_the_programs_and_runs_bit_for_bit(disk, monkeypatch):
+    folder, counts = disk
+    model, params = pendulum()
+    first = jf.simulate(model, params, 0.02, 1e-3)
+    assert counts == {"read": 0, "written": 2}  # consistent start and stepping loop
+    assert len(list(folder.glob("*.jfx"))) == 2
+    # a new model object (its in-memory cache empty) and other parameter values: both
+    # programs come from disk, nothing is traced
+    model2, params2 = pendulum(stiff=2e7)
+    from jfvbeam.analyses import dynamic
+
+    def no_tracing(*a, **k):
+        raise AssertionError("traced although the program is on disk")
+
+    monkeypatch.setattr(dynamic, "_terms", no_tracing)
+    monkeypatch.setattr(dynamic, "_initial", no_tracing)
+    again = jf.simulate(model2, params, 0.02, 1e-3)
+    other = jf.simulate(model2, params2, 0.02, 1e-3)
+    assert counts == {"read": 2, "written": 2}
+    monkeypatch.undo()
+    # the same runs traced in memory, without the disk
+    programs.ENABLED = False
+    try:
+        traced = jf.simulate(pendulum()[0], params, 0.02, 1e-3)
+        traced2 = jf.simulate(pendulum()[0], params2, 0.02, 1e-3)
+    finally:
+        programs.ENABLED = True
+    for a, b in ((first, traced), (again, traced), (other, traced2)):
+        np.testing.assert_array_equal(a.position, b.position)
+        np.testing.assert_array_equal(a.reactions, b.reactions)
+        assert a.steps == b.steps and a.jacobians == b.jacobians
+    assert np.max(np.abs(other.position - first.position)) > 1e-9  # the stiffness mattered
+
+
+def test_the_key_follows_topology_options_and_switches(disk, monkeypatch):
+    folder, counts = disk
+    model, params = pendulum()
+    jf.simulate(model, params, 0.02, 1e-3)
+    assert counts["written"] == 2
+    jf.simulate(model, params, 0.02, 1e-3, save_every=2)  # another loop, the same start
+    assert counts["written"] == 3
+    from jfvbeam.analyses import dynamic
+
+    monkeypatch.setattr(dynamic, "ROTATE_KEPT_FACTORS", False)  # a module switch
+    jf.simulate(pendulum()[0], params, 0.02, 1e-3)
+    assert counts["written"] == 5 and counts["read"] == 0
+    # a different topology (one more element) never meets the pendulum's files
+    sec = jf.Section.from_constants(1e7, 1e6, 1e6, 1e3, 1e3, 1e3)
+    assert programs.fingerprint(model).digest() == programs.fingerprint(pendulum(5e7)[0]).digest()
+    b = jf.ModelBuilder()
+    ids = b.add_beam_line("arm", (0, 0, 0), (1, 0, 0), 3, sec)
+    b.add_clamp(ids[0])
+    assert programs.fingerprint(model).digest() != programs.fingerprint(b.build()[0]).digest()
+    with pytest.raises(TypeError, match="no fingerprint"):
+        programs.fingerprint((1, object()))
+
+
+def test_an_unreadable_file_is_traced_and_written_anew(disk):
+    folder, counts = disk
+    model, params = pendulum()
+    ref = jf.simulate(model, params, 0.02, 1e-3)
+    for f in folder.glob("*.jfx"):
+        f.write_bytes(b"jfvbeam-program-1 broken")
+    sim = jf.simulate(pendulum()[0], params, 0.02, 1e-3)
+    assert counts == {"read": 0, "written": 4}
+    np.testing.assert_array_equal(sim.position, ref.position)
+    sim = jf.simulate(pendulum()[0], params, 0.02, 1e-3)
+    assert counts["read"] == 2
