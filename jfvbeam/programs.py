@@ -211,4 +211,5 @@ def jit(model, name, fn, once=False):
             programs[sig] = _exported(model, name, fn, args, once) or plain
         return programs[sig](*args)
 
+    call.lower = plain.lower  # the traced program, as jax.jit's (program-size probes and tests)
     return call

@@ -20,7 +20,7 @@ session 15.  The sum traces to a third of the operations (the windmill's time lo
 instead of 15 400 jaxpr equations) and XLA fuses it as well: P3-P6 steps take 0.76-0.99x
 the time at N = 4 and 16 and their first calls are 1.5-6 s shorter
 (``benchmarks/probes/step_ab.py reduce``; the element-last beam kernel,
-:mod:`jfvbeam.elements.beam3_batched`, follows the same switch).
+:mod:`jfvbeam.elements.beam3_batched`, does the same below 64 elements per call).
 """
 
 from __future__ import annotations

@@ -10,6 +10,8 @@ traced; each variant is traced with its own model, so one process holds both pro
   products) / True (broadcast multiply-adds that XLA fuses; session 10);
 * ``reduce``: ``small.REDUCE`` False (fused products unrolled into multiply-adds) / True
   (one broadcast multiply and a sum per product; session 15);
+* ``beam_reduce``: the same for the element-last beam kernel alone
+  (``beam3_batched.REDUCE_BELOW`` 0 / at every size);
 * ``select_cond``: ``dynamic.SELECT_BY_COND`` False (a select per carry array to keep a
   converged step or the failed attempt) / True (one ``lax.cond``; session 11);
 * ``newton_tol``: ``simulate``'s Newton tolerances (``rtol`` and ``xtol``) 1e-10 (the
@@ -49,12 +51,14 @@ import jax.scipy.linalg as jsl  # noqa: E402
 
 import jfvbeam as jf  # noqa: E402
 from jfvbeam import banded, dense, small  # noqa: E402
+from jfvbeam.elements import beam3_batched  # noqa: E402
 from jfvbeam.analyses import dynamic  # noqa: E402
 
 _tol = lambda t: jf.NewtonOptions(rtol=t, xtol=t, max_iter=25, jacobian_reuse=4)  # noqa: E731
 SWITCHES = {"element_last": (dynamic, "STEP_BATCHED_MIN_ELEMENTS", (64, 1)),
             "fused": (small, "FUSED", (False, True)),
             "reduce": (small, "REDUCE", (False, True)),
+            "beam_reduce": (beam3_batched, "REDUCE_BELOW", (0, 10**9)),
             "select_cond": (dynamic, "SELECT_BY_COND", (False, True)),
             "pivots": (dense, ("lu_factor", "lu_solve"), ((jsl.lu_factor, jsl.lu_solve), (dense.lu_factor, dense.lu_solve))),
             "inverse_blocks": (banded, "INVERSE_BLOCKS", (False, True)),

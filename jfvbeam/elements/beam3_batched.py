@@ -3,7 +3,8 @@
 The same mathematics as :func:`jfvbeam.elements.beam3.residual_jacobian` (see its
 docstring for the variations), laid out as a structure of arrays: every vector is
 ``(..., 3, E)`` and every matrix ``(..., 3, 3, E)`` with the E elements on the innermost
-axis, and every 3x3 product is one broadcast multiply and a sum (:data:`jfvbeam.small.REDUCE`).  XLA then
+axis, and every 3x3 product is one broadcast multiply and a sum (below
+:data:`REDUCE_BELOW` elements) or three broadcast multiply-adds.  XLA then
 compiles the kernel into loop fusions that run along the elements with vector
 instructions, instead of many small batched matrix products.  At 10^4 elements it costs
 0.57x the per-element kernel, whose intermediates leave the cache; from 64 elements the
@@ -30,20 +31,25 @@ from __future__ import annotations
 
 import jax.numpy as jnp
 
-from .. import small
 from .beam3 import N_EVAL, BeamData, BeamSections, beam_scope
+
+# products as one broadcast multiply and a sum below REDUCE_BELOW elements per call, else
+# unrolled multiply-adds (jfvbeam.small.REDUCE; 0 unrolls always).  Side by side
+# (benchmarks/probes/step_ab.py beam_reduce, session 15): at N = 4 and 16, P4 / P5 / P6
+# steps take 0.79-0.96x the time and compile 0-4.7 s faster; at N = 64, P6 took 1.26-1.29x
+REDUCE_BELOW = 64
 
 
 def _mm(A, B):
     """Matrix product of ``(..., a, m, E)`` and ``(..., m, b, E)``, element by element."""
-    if small.REDUCE:
+    if A.shape[-1] < REDUCE_BELOW:
         return jnp.sum(A[..., :, :, None, :] * B[..., None, :, :, :], -3)
     return sum(A[..., :, k, None, :] * B[..., None, k, :, :] for k in range(A.shape[-2]))
 
 
 def _mv(A, v):
     """``(..., a, m, E)`` times ``(..., m, E)``."""
-    if small.REDUCE:
+    if A.shape[-1] < REDUCE_BELOW:
         return jnp.sum(A * v[..., None, :, :], -2)
     return sum(A[..., :, k, :] * v[..., None, k, :] for k in range(A.shape[-2]))
 
