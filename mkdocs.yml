@@ -113,6 +113,7 @@ nav:
       - jfvbeam.sweeps: api/sweeps.md
       - jfvbeam.implicit: api/implicit.md
       - jfvbeam.banded: api/banded.md
+      - jfvbeam.programs: api/programs.md
       - jfvbeam.rotations: api/rotations.md
       - jfvbeam.timefunctions: api/timefunctions.md
       - examples.windmill: api/examples.windmill.md

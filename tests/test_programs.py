@@ -9,17 +9,13 @@ from jfvbeam import _config, programs
 
 
 def pendulum(stiff=1e7):
-    """A 2-element arm on a revolute hinge with a spherical link to a bob (benchmarks/probes/
-    first_call_pendulum.py)."""
+    """A 3-element arm, hinged to the ground, with a body at its tip, under gravity."""
     sec = jf.Section.from_constants(stiff, 1e6, 1e6, 1e3, 1e3, 1e3,
-                                    mass=jf.MassProperties(1.0, (0.0, 0.0), np.diag([2e-4, 1e-4, 1e-4])))
+                                    mass=jf.MassProperties(0.8, (0.0, 0.0), np.diag([2e-4, 1e-4, 1e-4])))
     b = jf.ModelBuilder()
-    ids = b.add_beam_line("arm", (0, 0, 0), (1, 0, 0), 2, sec)
-    b.add_node("bob", (1.2, 0, 0))
-    b.add_revolute_hinge("pivot", ids[0], None, axis=(0, 1, 0))
-    b.add_spherical_hinge("link", ids[-1], "bob")
-    b.add_body(ids[-1], 0.5)
-    b.add_body("bob", 0.2, inertia=np.diag([1e-3, 1e-3, 1e-3]))
+    arm = b.add_beam_line("arm", (0, 0, 0), (0.9, 0, 0.3), 3, sec)
+    b.add_revolute_hinge("pivot", arm[0], None, axis=(0, 1, 0))
+    b.add_body(arm[-1], 0.3, inertia=np.diag([1e-3, 2e-3, 2e-3]))
     b.set_gravity((0, 0, -9.81))
     return b.build()
 
