@@ -10,7 +10,7 @@ key reads it back (milliseconds) and compiles it, which the compilation cache tu
 read (``benchmarks/probes/first_call_windmill.py``).
 
 The key (SHA-256) covers: the library's source files, the versions of JAX and jaxlib and
-the backend, the library's module switches (upper-case module constants of plain values),
+the backend, the traced modules' switches (upper-case module constants of plain values),
 JAX's numerics settings, every field of the model (arrays by content), the program's name
 and static options, and the structure, shapes and dtypes of its arguments.  Parameter
 values are arguments, never part of the key.  A program that cannot be exported (a host
@@ -18,8 +18,11 @@ callback) or a model field of an unknown type falls back to plain :func:`_config
 so does an unreadable file, which is then written anew.
 
 Stored in ``<cache dir>/programs`` (``JFVBEAM_CACHE_DIR``, default
-``~/.cache/jfvbeam/jax``); off, like the compilation cache, with ``JFVBEAM_NO_CACHE=1``,
-or with :data:`ENABLED` set to ``False``.
+``~/.cache/jfvbeam/jax``), a file of 0.1-1 MB per model and program; off, like the
+compilation cache, with ``JFVBEAM_NO_CACHE=1``, or with :data:`ENABLED` set to ``False``.
+Nothing is ever evicted: a changed library or model writes new files beside the old ones,
+and the folder may be deleted at any time.  The files are trusted as the compilation
+cache's are (they are unpickled): keep the folder private to the user.
 """
 
 from __future__ import annotations
