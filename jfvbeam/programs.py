@@ -194,7 +194,12 @@ def _exported(model, name, fn, args, once):
         except Exception:  # a read-only or full disk must not break the run
             pass
     compiled = _config.jit(exported.call, once=once)
-    return lambda *a: jax.tree_util.tree_unflatten(out_tree, compiled(*jax.tree_util.tree_leaves(a)))
+
+    def run(*a):
+        return jax.tree_util.tree_unflatten(out_tree, compiled(*jax.tree_util.tree_leaves(a)))
+
+    run._cache_size = compiled._cache_size
+    return run
 
 
 def jit(model, name, fn, once=False):
@@ -215,4 +220,7 @@ def jit(model, name, fn, once=False):
         return programs[sig](*args)
 
     call.lower = plain.lower  # the traced program, as jax.jit's (program-size probes and tests)
+    # compiled programs, as jax.jit's (tests count compilations)
+    call._cache_size = lambda: plain._cache_size() + sum(
+        f._cache_size() for f in programs.values() if f is not plain)
     return call

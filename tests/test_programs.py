@@ -61,6 +61,8 @@ def test_a_new_model_reads_the_programs_and_runs_bit_for_bit(disk, monkeypatch):
     again = jf.simulate(model2, params, 0.02, 1e-3)
     other = jf.simulate(model2, params2, 0.02, 1e-3)
     assert counts == {"read": 2, "written": 2}
+    fns = [fn for k, fn in model2._cache.items() if isinstance(k, tuple) and k[0] == "dynamic"]
+    assert len(fns) == 1 and fns[0][1]._cache_size() == 1  # one loop for both parameter sets
     monkeypatch.undo()
     # the same runs traced in memory, without the disk
     programs.ENABLED = False
