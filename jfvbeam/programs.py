@@ -161,13 +161,12 @@ def _write(path, exported, out_tree):
     os.replace(tmp, path)  # atomic: a concurrent reader sees the old file or the new one
 
 
-def _exported(model, name, fn, args, once):
-    """``(call, ...)``: the program of ``fn`` at ``args``' structure from disk, or traced,
-    exported and stored; ``None`` where that is not possible."""
+def _exported(model, name, fn, leaves, treedef, once):
+    """The program of ``fn`` at the arguments' structure, from disk or traced, exported and
+    stored, as a function of the argument leaves; ``None`` where that is not possible."""
     folder = directory()
     if folder is None:
         return None
-    leaves, treedef = jax.tree_util.tree_flatten(args)
     try:
         path = os.path.join(folder, _key(model, name, leaves, treedef) + ".jfx")
     except TypeError:
@@ -195,8 +194,8 @@ def _exported(model, name, fn, args, once):
             pass
     compiled = _config.jit(exported.call, once=once)
 
-    def run(*a):
-        return jax.tree_util.tree_unflatten(out_tree, compiled(*jax.tree_util.tree_leaves(a)))
+    def run(leaves):
+        return jax.tree_util.tree_unflatten(out_tree, compiled(*leaves))
 
     run._cache_size = compiled._cache_size
     return run
@@ -216,11 +215,12 @@ def jit(model, name, fn, once=False):
         leaves, treedef = jax.tree_util.tree_flatten(args)
         sig = (treedef, tuple(str(jax.typeof(x)) for x in leaves))
         if sig not in programs:
-            programs[sig] = _exported(model, name, fn, args, once) or plain
-        return programs[sig](*args)
+            programs[sig] = _exported(model, name, fn, leaves, treedef, once)
+        run = programs[sig]
+        return plain(*args) if run is None else run(leaves)
 
     call.lower = plain.lower  # the traced program, as jax.jit's (program-size probes and tests)
     # compiled programs, as jax.jit's (tests count compilations)
     call._cache_size = lambda: plain._cache_size() + sum(
-        f._cache_size() for f in programs.values() if f is not plain)
+        f._cache_size() for f in programs.values() if f is not None)
     return call

@@ -19,8 +19,7 @@ axis)``; ``False`` unrolls the sum into multiply-adds, one per inner index, as u
 session 15.  The sum traces to fewer operations (the windmill's time loop: 8 700 instead
 of 15 400 jaxpr equations) and XLA fuses it as well: P3-P6 steps take 0.76-0.99x the time
 at N = 4 and 16 (1.07-1.08x for P4 and P6 at N = 64) and their first calls are 1-6 s
-shorter
-(``benchmarks/probes/step_ab.py reduce``; the element-last beam kernel,
+shorter (``benchmarks/probes/step_ab.py reduce``; the element-last beam kernel,
 :mod:`jfvbeam.elements.beam3_batched`, does the same below 64 elements per call).
 """
 
