@@ -7,11 +7,18 @@ vertex's constraint rows act on its own dofs).  Beams and joints connect vertice
 breadth-first level structure from a pseudo-peripheral vertex of each connected component
 (Cuthill-McKee; George & Liu 1979) orders them so that every coupling lies within one level
 or between adjacent levels.  Each level is one block of ``size`` unknowns (the largest
-level; smaller ones are padded with identity rows), so the free-free Jacobian is block
-tridiagonal: ``bands`` (levels, 3, size, size) = (lower, diagonal, upper) blocks of each
-block row.  Chains have levels of two nodes (12 unknowns) whatever their length; trees
-(blades on a hub on a tower) as many as branches side by side; joints closing loops widen
-the levels they cross.
+level; consecutive narrower ones are merged while they fit, the rest padded with identity
+rows), so the free-free Jacobian is block tridiagonal: ``bands`` (levels, 3, size, size) =
+(lower, diagonal, upper) blocks of each block row.  Chains have levels of two nodes (12
+unknowns) whatever their length; joints closing loops widen the levels they cross.
+
+*Junctions* (trees: blades on a hub on a tower): a vertex whose removal splits the model
+in three parts or more would put the branches side by side, three chains in one level of
+36 unknowns and 27 times the flops per level.  Such vertices go instead to a *border*
+eliminated last (one-way dissection, George 1980): each branch is a chain of 12-unknown
+levels ordered from its free end toward the junction, and the border's Schur complement
+``S = C - R T^-1 B`` (6 unknowns per junction) is factorised densely.  The plan takes the
+border where its flops are fewer (:func:`_cost`).
 
 *Execution* (JAX): element Jacobians are scattered straight into the bands; the LU is block
 Gaussian elimination in ``lax.scan`` with partial pivoting inside each diagonal block (none
@@ -34,7 +41,7 @@ from scipy.sparse.csgraph import breadth_first_order, connected_components
 
 from . import dense
 
-__all__ = ["BandedPlan", "plan", "choose", "assemble", "factor", "solve"]
+__all__ = ["BandedPlan", "Bordered", "plan", "choose", "assemble", "factor", "solve", "solve_free"]
 
 AUTO_MIN_UNKNOWNS = 120  # "auto": the banded path from this many free unknowns (benchmarks/bench_scaling.py)
 # ... and for a factorisation reused over many solves (the time loop's modified Newton),
@@ -43,17 +50,33 @@ AUTO_MIN_UNKNOWNS = 120  # "auto": the banded path from this many free unknowns 
 # unknowns: 0.76-0.86x; at 24 unknowns 1.04-1.13x; benchmarks/README.md, "solves without
 # pivot loops")
 AUTO_MIN_UNKNOWNS_REUSED = 48
+# consecutive levels are merged into one block while they fit the widest level: a tree's
+# single branch ahead of its three side by side takes a third of the levels
+MERGE_LEVELS = True
 
 
 class BandedPlan(NamedTuple):
     """Static layout (numpy): ``slot[u]`` = level * size + position of unknown ``u`` in the
-    level, -1 for unknowns that are not free; ``free_slots`` = ``slot[free]``."""
+    level, ``n_levels * size + k`` for the k-th border unknown, -1 for unknowns that are
+    not free; ``free_slots`` = ``slot[free]``."""
 
     n_levels: int
     size: int
     slot: np.ndarray  # (n_unknowns,) int32
     free_slots: np.ndarray  # (n_free,) int32
     pad: np.ndarray  # (n_levels, size) bool: padding positions (identity rows)
+    n_border: int = 0  # unknowns of the junction vertices, eliminated last (Schur complement)
+
+
+class Bordered(NamedTuple):
+    """Free-free Jacobian of a plan with a border: ``bands`` of the interior
+    (levels, 3, size, size), ``col`` (levels, size, b) interior rows x border columns,
+    ``row`` (levels, b, size) border rows x interior columns, ``corner`` (b, b)."""
+
+    bands: jnp.ndarray
+    col: jnp.ndarray
+    row: jnp.ndarray
+    corner: jnp.ndarray
 
 
 def _vertex_of(model, free):
@@ -104,8 +127,119 @@ def _levels(n, rows, cols):
     return level, base
 
 
-def plan(model, free=None) -> BandedPlan:
-    """:class:`BandedPlan` of ``model`` (over ``free``, default its free unknowns)."""
+def _junctions(n, rows, cols):
+    """Vertices whose removal splits their connected component into three parts or more
+    (articulation points of the vertex graph, Hopcroft-Tarjan, iterative): the hubs and
+    tower tops where branches meet."""
+    g = sp.csr_matrix((np.ones(len(rows)), (rows, cols)), shape=(n, n))
+    ptr, nbr = g.indptr, g.indices
+    disc = np.full(n, -1, np.int64)
+    low = np.zeros(n, np.int64)
+    parts = np.zeros(n, np.int64)  # children cut off by the vertex (+1 above, unless a root)
+    t = 0
+    for root in range(n):
+        if disc[root] >= 0:
+            continue
+        disc[root] = low[root] = t
+        t += 1
+        stack = [(root, -1, ptr[root])]
+        while stack:
+            v, parent, i = stack[-1]
+            if i < ptr[v + 1]:
+                stack[-1] = (v, parent, i + 1)
+                w = nbr[i]
+                if w == v or w == parent:
+                    continue
+                if disc[w] < 0:
+                    disc[w] = low[w] = t
+                    t += 1
+                    stack.append((w, v, ptr[w]))
+                else:
+                    low[v] = min(low[v], disc[w])
+            else:
+                stack.pop()
+                if parent >= 0:
+                    low[parent] = min(low[parent], low[v])
+                    if low[v] >= disc[parent]:
+                        parts[parent] += 1
+        parts[root] -= 1  # a root has no part above it
+    parts += 1
+    return np.flatnonzero(parts >= 3)
+
+
+def _levels_toward(n, rows, cols, border):
+    """Levels of the vertices not in ``border`` with the border's edges removed: in each
+    connected component by breadth-first distance from the vertices next to the border,
+    reversed, so that elimination runs from the branches' free ends toward the junctions
+    (each eliminated block is then held by the part still to come, as a clamp); components
+    apart from the border as :func:`_levels`.  Border vertices get -1."""
+    inb = np.zeros(n, bool)
+    inb[border] = True
+    keep = ~inb[rows] & ~inb[cols]
+    r, c = rows[keep], cols[keep]
+    touch = np.unique(np.where(inb[rows] & ~inb[cols], cols, np.where(inb[cols] & ~inb[rows], rows, -1)))
+    touch = touch[touch >= 0]
+    # a virtual vertex n next to every vertex touching the border: one breadth-first search
+    g = sp.csr_matrix((np.ones(len(r) + 2 * len(touch)), (np.concatenate([r, np.full(len(touch), n), touch]),
+                                                          np.concatenate([c, touch, np.full(len(touch), n)]))),
+                      shape=(n + 1, n + 1))
+    order, pred = breadth_first_order(g, n, directed=False, return_predecessors=True)
+    dist = np.full(n + 1, -1, np.int64)
+    dist[n] = 0
+    for v in order[1:]:
+        dist[v] = dist[pred[v]] + 1
+    ncomp, comp = connected_components(g[:n, :n], directed=False)
+    level = np.full(n, -1, np.int64)
+    base = 0
+    for k in range(ncomp):
+        members = np.flatnonzero((comp == k) & ~inb)
+        if not len(members):
+            continue
+        if np.all(dist[members] > 0):
+            d = dist[members]
+            level[members] = base + d.max() - d
+        else:  # not reached from the border (a component of its own)
+            lv, nl = _levels(len(members), *np.nonzero(g[members][:, members]))
+            level[members] = base + lv
+        base = int(level[members].max()) + 1
+    return level, base
+
+
+def _cost(n_levels, size, n_border):
+    """Flops of a factorisation (block LU, the border's columns, its Schur complement)."""
+    return 6 * n_levels * size ** 3 + n_levels * (4 * size ** 2 * n_border + 2 * size * n_border ** 2) + n_border ** 3
+
+
+def _layout(vertex, level_v, n_levels, border_v, nz):
+    """Slots of the unknowns: interior ones by level, then vertex, then index (node dofs
+    before multipliers), levels merged (:data:`MERGE_LEVELS`); the border's last."""
+    u = np.flatnonzero((vertex >= 0) & ~np.isin(vertex, border_v))
+    lev_u = level_v[vertex[u]]
+    order = np.lexsort((u, vertex[u], lev_u))
+    u, lev_u = u[order], lev_u[order]
+    counts = np.bincount(lev_u, minlength=n_levels)
+    size = int(counts.max())
+    if MERGE_LEVELS:  # consecutive narrow levels share a block (a branch ahead of a wider part)
+        group, g, fill = np.zeros(n_levels, np.int64), 0, 0
+        for i, c in enumerate(counts):
+            if fill + c > size:
+                g, fill = g + 1, 0
+            group[i], fill = g, fill + c
+        lev_u, n_levels = group[lev_u], int(group[-1]) + 1
+        counts = np.bincount(lev_u, minlength=n_levels)
+    first = np.concatenate([[0], np.cumsum(counts)[:-1]])
+    slot = np.full(nz, -1, np.int64)
+    slot[u] = lev_u * size + np.arange(len(u)) - first[lev_u]
+    ub = np.flatnonzero(np.isin(vertex, border_v) & (vertex >= 0))
+    slot[ub] = n_levels * size + np.arange(len(ub))
+    pad = np.arange(size)[None, :] >= counts[:, None]
+    return int(n_levels), size, slot, pad, len(ub)
+
+
+def plan(model, free=None, border=None) -> BandedPlan:
+    """:class:`BandedPlan` of ``model`` (over ``free``, default its free unknowns).
+    ``border``: the junction vertices (:func:`_junctions`) go to a border eliminated last,
+    so that each branch is a chain of narrow levels; None: where it costs fewer flops."""
     free = np.asarray(model.free_dofs if free is None else free)
     vertex = _vertex_of(model, free)
     n = model.n_nodes
@@ -121,30 +255,35 @@ def plan(model, free=None) -> BandedPlan:
                 rows.append(conn[keep, a])
                 cols.append(conn[keep, b])
     vid = np.cumsum(used) - 1  # compact vertex numbering
-    level_c, n_levels = _levels(int(used.sum()), vid[np.concatenate(rows)], vid[np.concatenate(cols)])
-    level_v = np.where(used, level_c[np.clip(vid, 0, None)], -1)
-    # unknowns in level order, then vertex, then index (node dofs before multipliers)
-    u = np.flatnonzero(vertex >= 0)
-    lev_u = level_v[vertex[u]]
-    order = np.lexsort((u, vertex[u], lev_u))
-    u, lev_u = u[order], lev_u[order]
-    counts = np.bincount(lev_u, minlength=n_levels)
-    size = int(counts.max())
-    first = np.concatenate([[0], np.cumsum(counts)[:-1]])
-    pos = np.arange(len(u)) - first[lev_u]
-    slot = np.full(model.n_unknowns, -1, np.int64)
-    slot[u] = lev_u * size + pos
-    pad = np.arange(size)[None, :] >= counts[:, None]
-    return BandedPlan(int(n_levels), size, slot.astype(np.int32), slot[free].astype(np.int32), pad)
+    nv, R, C = int(used.sum()), vid[np.concatenate(rows)], vid[np.concatenate(cols)]
+    real = np.flatnonzero(used)
+
+    def layout(junction_c):
+        if len(junction_c):
+            level_c, n_levels = _levels_toward(nv, R, C, junction_c)
+        else:
+            level_c, n_levels = _levels(nv, R, C)
+        level_v = np.where(used, level_c[np.clip(vid, 0, None)], -1)
+        return _layout(vertex, level_v, n_levels, real[junction_c], model.n_unknowns)
+
+    best = layout(np.zeros(0, np.int64))
+    if border is not False:
+        junction_c = _junctions(nv, R, C)
+        if len(junction_c):
+            other = layout(junction_c)
+            if border or _cost(other[0], other[1], other[4]) < _cost(best[0], best[1], best[4]):
+                best = other
+    n_levels, size, slot, pad, n_border = best
+    return BandedPlan(n_levels, size, slot.astype(np.int32), slot[free].astype(np.int32), pad, n_border)
 
 
 def choose(model, linear_solver="auto", reused=False):
     """The model's :class:`BandedPlan` (cached on it) or None for the dense path:
     ``linear_solver`` "dense", "banded", or "auto" (banded from
     :data:`AUTO_MIN_UNKNOWNS` free unknowns when its block LU's flop count is under half a
-    dense one's: chains from about 120 unknowns, trees of three branches from about 300, in
-    ``benchmarks/bench_scaling.py``; from :data:`AUTO_MIN_UNKNOWNS_REUSED` when the
-    factors are ``reused`` for many solves)."""
+    dense one's, a quarter with a border: chains and the trees of
+    ``benchmarks/bench_scaling.py`` from about 120 unknowns; from
+    :data:`AUTO_MIN_UNKNOWNS_REUSED` when the factors are ``reused`` for many solves)."""
     if linear_solver not in ("auto", "dense", "banded"):
         raise ValueError(f"linear_solver must be 'auto', 'dense' or 'banded', got {linear_solver!r}")
     if linear_solver == "dense":
@@ -153,66 +292,107 @@ def choose(model, linear_solver="auto", reused=False):
     if linear_solver == "auto" and n < (AUTO_MIN_UNKNOWNS_REUSED if reused else AUTO_MIN_UNKNOWNS):
         return None
     p = model.cached("banded-plan", lambda mv: plan(mv))
-    if linear_solver == "auto" and 6 * p.n_levels * p.size ** 3 > n ** 3 / 3:  # a factor 2 margin
+    # a factor 2 margin on the flops (4 with a border: its Schur complement and extra sweeps
+    # cost more than their flops; the rigid windmill, 77 unknowns, 1.39e5 of 1.52e5 flops,
+    # steps 1.09x slower banded; the elastic one, 149 unknowns, 0.86x)
+    margin = 6.0 if p.n_border else 3.0
+    if linear_solver == "auto" and _cost(p.n_levels, p.size, p.n_border) > n ** 3 / margin:
         return None
     return p
 
 
 def identity(p: BandedPlan):
-    """Bands of the identity (a placeholder factorisation's input)."""
-    return jnp.zeros((p.n_levels, 3, p.size, p.size)).at[:, 1].set(jnp.eye(p.size))
+    """The identity in the plan's layout (a placeholder factorisation's input)."""
+    bands = jnp.zeros((p.n_levels, 3, p.size, p.size)).at[:, 1].set(jnp.eye(p.size))
+    if not p.n_border:
+        return bands
+    b = p.n_border
+    return Bordered(bands, jnp.zeros((p.n_levels, p.size, b)), jnp.zeros((p.n_levels, b, p.size)), jnp.eye(b))
 
 
 def check_pattern(p: BandedPlan, idx: np.ndarray, what="term"):
-    """Raise if the index array ``idx`` (E, k) couples unknowns more than one level apart."""
+    """Raise if the index array ``idx`` (E, k) couples interior unknowns more than one
+    level apart (the border couples with any)."""
     s = p.slot[np.asarray(idx)]
-    lev = np.where(s >= 0, s // p.size, -1)
-    lo = np.where(lev >= 0, lev, np.iinfo(np.int32).max).min(axis=1)
+    inner = (s >= 0) & (s < p.n_levels * p.size)
+    lev = np.where(inner, s // p.size, -1)
+    lo = np.where(inner, lev, np.iinfo(np.int32).max).min(axis=1)
     hi = lev.max(axis=1)
     if np.any((hi >= 0) & (hi - lo > 1)):
         raise ValueError(f"banded plan: a {what} couples unknowns more than one level apart "
                          "(its pattern is not in the model's beams and joints); use linear_solver='dense'")
 
 
+def _positions(p: BandedPlan, r, c):
+    """Flat positions of entries (r, c) (slots) in the concatenation of the bands, the
+    border's columns, its rows and its corner; the total size where not free."""
+    nl, s, b = p.n_levels, p.size, p.n_border
+    n_in = nl * s
+    o_col = nl * 3 * s * s
+    o_row, o_corner = o_col + n_in * b, o_col + 2 * n_in * b
+    total = o_corner + b * b
+    lr, lc = r // s, c // s
+    band = ((lr * 3 + (lc - lr + 1)) * s + r % s) * s + c % s
+    rin, cin = r < n_in, c < n_in
+    f = np.where(rin & cin, band,
+                 np.where(rin, o_col + r * b + (c - n_in),
+                          np.where(cin, o_row + (lc * b + (r - n_in)) * s + c % s, o_corner + (r - n_in) * b + (c - n_in))))
+    return np.where((r >= 0) & (c >= 0), f, total), total
+
+
 def assemble(p: BandedPlan, blocks):
-    """Bands (levels, 3, size, size) of the free-free Jacobian from ``blocks``, each with
+    """Bands (levels, 3, size, size) of the free-free Jacobian from ``blocks`` (a
+    :class:`Bordered` where the plan has a border), each with
     ``idx`` (E, k) numpy, ``values`` (m,) element Jacobian entries and ``pos`` (m,) their
     positions in the (E, k, k) layout (None: that layout; -1: padding) (an
     :class:`~jfvbeam.assembly.ElementJacobians`); unknowns not free are dropped."""
-    nl, s = p.n_levels, p.size
-    total = nl * 3 * s * s
+    nl, s, b = p.n_levels, p.size, p.n_border
+    _, total = _positions(p, np.zeros(1, np.int64), np.zeros(1, np.int64))
     flat = jnp.zeros(total)
     for blk in blocks:
         check_pattern(p, blk.idx)
         sl = p.slot[np.asarray(blk.idx)]  # (E, k)
-        r, c = sl[:, :, None], sl[:, None, :]
-        lr, lc = r // s, c // s
-        f = ((lr * 3 + (lc - lr + 1)) * s + r % s) * s + c % s
-        f = np.where((r >= 0) & (c >= 0), f, total).reshape(-1)
+        f, _ = _positions(p, sl[:, :, None], sl[:, None, :])
+        f = f.reshape(-1)
         if blk.pos is not None:
             f = np.where(blk.pos >= 0, f[blk.pos], total)
         flat = flat.at[f].add(blk.values, mode="drop")
-    bands = flat.reshape(nl, 3, s, s)
+    o_col = nl * 3 * s * s
+    bands = flat[:o_col].reshape(nl, 3, s, s)
     eye = jnp.asarray(p.pad, bands.dtype)[:, :, None] * jnp.eye(s)
-    return bands.at[:, 1].add(eye)
+    bands = bands.at[:, 1].add(eye)
+    if not b:
+        return bands
+    n_in = nl * s
+    return Bordered(bands, flat[o_col:o_col + n_in * b].reshape(nl, s, b),
+                    flat[o_col + n_in * b:o_col + 2 * n_in * b].reshape(nl, b, s), flat[o_col + 2 * n_in * b:].reshape(b, b))
 
 
-def _equilibrate(bands):
-    """Row and column scalings (levels, size) balancing the block-tridiagonal matrix.
+def _equilibrate(bands, col=None, row=None, corner=None):
+    """Row and column scalings (levels, size) balancing the block-tridiagonal matrix (and
+    (b,) ones of its border where ``col``, ``row``, ``corner`` are given).
 
     The rule of :func:`jfvbeam.newton.equilibrate` (rows by their largest entry, then
     columns), computed on the band layout."""
+    inv = lambda m: jnp.where(m > 0, 1.0 / jnp.where(m > 0, m, 1.0), 1.0)  # noqa: E731
     a = jnp.abs(bands)
     m = jnp.max(a, axis=(1, 3))
-    dr = jnp.where(m > 0, 1.0 / jnp.where(m > 0, m, 1.0), 1.0)
+    if col is not None:
+        m = jnp.maximum(m, jnp.max(jnp.abs(col), axis=2))
+        dr_b = inv(jnp.maximum(jnp.max(jnp.abs(row), axis=(0, 2)), jnp.max(jnp.abs(corner), axis=1)))
+    dr = inv(m)
     a = a * dr[:, None, :, None]
     col_diag = jnp.max(a[:, 1], axis=1)
     z = jnp.zeros_like(col_diag[:1])
     col_up = jnp.concatenate([z, jnp.max(a[:-1, 2], axis=1)])  # rows of level l-1, columns of level l
     col_low = jnp.concatenate([jnp.max(a[1:, 0], axis=1), z])  # rows of level l+1, columns of level l
     m = jnp.maximum(col_diag, jnp.maximum(col_up, col_low))
-    dc = jnp.where(m > 0, 1.0 / jnp.where(m > 0, m, 1.0), 1.0)
-    return dr, dc
+    if col is None:
+        return dr, inv(m)
+    m = jnp.maximum(m, jnp.max(jnp.abs(row) * dr_b[None, :, None], axis=1))
+    dc_b = inv(jnp.maximum(jnp.max(jnp.abs(col) * dr[:, :, None], axis=(0, 1)),
+                           jnp.max(jnp.abs(corner) * dr_b[:, None], axis=0)))
+    return dr, inv(m), dr_b, dc_b
 
 
 # The diagonal blocks' factors are kept as explicit inverses: the solve's forward sweep is
@@ -231,7 +411,35 @@ class BandedLU(NamedTuple):
     dc: jnp.ndarray  # (levels, size) column scaling
 
 
-def factor(bands) -> BandedLU:
+class BorderedLU(NamedTuple):
+    inner: BandedLU  # block LU of the equilibrated interior T
+    cols: jnp.ndarray  # (levels, size, b) X = T^-1 B (equilibrated border columns)
+    row: jnp.ndarray  # (levels, b, size) the equilibrated border rows R
+    schur: tuple  # dense.lu_factor of the Schur complement S = C - R X
+    dr: jnp.ndarray  # (levels, size) interior row scaling
+    dc: jnp.ndarray  # (levels, size) interior column scaling
+    dr_b: jnp.ndarray  # (b,) border row scaling
+    dc_b: jnp.ndarray  # (b,) border column scaling
+
+
+def factor(J):
+    """Equilibrated block LU of bands: ``D_l = A_l - L_l D_{l-1}^-1 U_{l-1}``, ``G_l =
+    D_l^-1 U_l``; of a :class:`Bordered` matrix (equilibrated as a whole) also the Schur
+    complement of its border, ``S = C - R T^-1 B``, by a dense LU."""
+    if not isinstance(J, Bordered):
+        return _factor_bands(J)
+    dr, dc, dr_b, dc_b = _equilibrate(*J)
+    zc = jnp.zeros_like(dc[:1])
+    scale = jnp.stack([jnp.concatenate([zc, dc[:-1]]), dc, jnp.concatenate([dc[1:], zc])], 1)
+    inner = _factor_bands(J.bands * dr[:, None, :, None] * scale[:, :, None, :])
+    col = J.col * dr[:, :, None] * dc_b
+    row = J.row * dr_b[None, :, None] * dc[:, None, :]
+    X = solve(inner, col)
+    S = J.corner * dr_b[:, None] * dc_b[None, :] - jnp.einsum("lbs,lsc->bc", row, X)
+    return BorderedLU(inner, X, row, dense.lu_factor(S), dr, dc, dr_b, dc_b)
+
+
+def _factor_bands(bands) -> BandedLU:
     """Equilibrated block LU: ``D_l = A_l - L_l D_{l-1}^-1 U_{l-1}``, ``G_l = D_l^-1 U_l``."""
     dr, dc = _equilibrate(bands)
     zc = jnp.zeros_like(dc[:1])
@@ -255,7 +463,9 @@ def factor(bands) -> BandedLU:
 
 
 def solve(f: BandedLU, b):
-    """``x`` with ``A x = b``; ``b`` and ``x`` as (levels, size) arrays."""
+    """``x`` with ``A x = b``; ``b`` and ``x`` as (levels, size) arrays, or (levels,
+    size, k) for k right-hand sides."""
+    sc = (lambda d: d[..., None]) if b.ndim == 3 else (lambda d: d)  # noqa: E731
 
     def fwd(y_prev, blk):
         inv, perm, low, bl = blk
@@ -263,7 +473,7 @@ def solve(f: BandedLU, b):
         y = inv @ rhs if INVERSE_BLOCKS else dense.lu_solve((inv, perm), rhs)
         return y, y
 
-    _, y = jax.lax.scan(fwd, jnp.zeros_like(b[0]), (f.inv, f.perm, f.lower, f.dr * b))
+    _, y = jax.lax.scan(fwd, jnp.zeros_like(b[0]), (f.inv, f.perm, f.lower, sc(f.dr) * b))
 
     def bwd(x_next, blk):
         G, yl = blk
@@ -271,34 +481,45 @@ def solve(f: BandedLU, b):
         return x, x
 
     _, x = jax.lax.scan(bwd, jnp.zeros_like(b[0]), (f.G, y), reverse=True)
-    return f.dc * x
+    return sc(f.dc) * x
 
 
-def solve_free(p: BandedPlan, f: BandedLU, b):
+def solve_free(p: BandedPlan, f, b):
     """``x`` (n_free,) with ``A x = b`` for a free-unknown vector ``b`` (n_free,) and the
     factors ``f`` of ``A``; the banded twin of :func:`jfvbeam.newton.solve_equilibrated`."""
-    return unpack(p, solve(f, pack(p, b)))
+    v = pack(p, b)
+    n_in = p.n_levels * p.size
+    if not p.n_border:
+        return unpack(p, solve(f, v[:n_in].reshape(p.n_levels, p.size)))
+    y = solve(f.inner, f.dr * v[:n_in].reshape(p.n_levels, p.size))
+    xb = dense.lu_solve(f.schur, f.dr_b * v[n_in:] - jnp.einsum("lbs,ls->b", f.row, y))
+    x = f.dc * (y - jnp.einsum("lsb,b->ls", f.cols, xb))
+    return unpack(p, jnp.concatenate([x.reshape(-1), f.dc_b * xb]))
 
 
 def pack(p: BandedPlan, v):
-    """(levels, size) array of the free-unknown vector ``v`` (n_free,)."""
-    return (jnp.zeros(p.n_levels * p.size, v.dtype).at[jnp.asarray(p.free_slots)].set(v, unique_indices=True)
-            .reshape(p.n_levels, p.size))
+    """Slot vector (levels * size + border,) of the free-unknown vector ``v`` (n_free,)."""
+    return jnp.zeros(p.n_levels * p.size + p.n_border, v.dtype).at[jnp.asarray(p.free_slots)].set(v, unique_indices=True)
 
 
 def unpack(p: BandedPlan, x):
-    """Free-unknown vector (n_free,) of a (levels, size) array."""
+    """Free-unknown vector (n_free,) of a slot vector or a (levels, size) array."""
     return x.reshape(-1)[jnp.asarray(p.free_slots)]
 
 
-def to_dense(p: BandedPlan, bands):
-    """The free-free matrix (n_free, n_free) of ``bands`` (for tests)."""
-    nl, s = p.n_levels, p.size
-    D = np.zeros((nl * s, nl * s))
-    b = np.asarray(bands)
+def to_dense(p: BandedPlan, J):
+    """The free-free matrix (n_free, n_free) of bands or a :class:`Bordered` ``J`` (for tests)."""
+    nl, s, nb = p.n_levels, p.size, p.n_border
+    n_in = nl * s
+    D = np.zeros((n_in + nb, n_in + nb))
+    b = np.asarray(J.bands if nb else J)
     for l in range(nl):
         for k, m in ((0, l - 1), (1, l), (2, l + 1)):
             if 0 <= m < nl:
                 D[l * s:(l + 1) * s, m * s:(m + 1) * s] = b[l, k]
+    if nb:
+        D[:n_in, n_in:] = np.asarray(J.col).reshape(n_in, nb)
+        D[n_in:, :n_in] = np.moveaxis(np.asarray(J.row), 1, 0).reshape(nb, n_in)
+        D[n_in:, n_in:] = np.asarray(J.corner)
     fs = p.free_slots
     return D[np.ix_(fs, fs)]

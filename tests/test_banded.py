@@ -65,10 +65,13 @@ def scene(request):
     return request.param, model, params, tip
 
 
-def test_bands_hold_the_dense_jacobian_and_solve_stably(scene):
+@pytest.mark.parametrize("border", [False, True])
+def test_bands_hold_the_dense_jacobian_and_solve_stably(scene, border):
     name, model, params, _ = scene
-    p = banded.plan(model)
-    assert p.size <= {"chain": 12, "tree": 24, "loop": 24}[name]
+    p = banded.plan(model, border=border)
+    # the tree's tower top (6 dofs) joins three branches: with a border, every level is a
+    # chain's two nodes; the loop and the chain have no junction
+    assert (p.size, p.n_border) == {"chain": (12, 0), "tree": (12, 6) if border else (24, 0), "loop": (15, 0)}[name]
     st = initial_state(params)
     terms = static._terms(model, params, st, params.loads)
     z = jnp.asarray(np.random.default_rng(1).normal(scale=1e-3, size=model.n_unknowns))
@@ -141,7 +144,75 @@ def test_auto_choice_and_bad_option():
     assert banded.choose(small) is None  # 72 unknowns: dense
     (long, _), _ = chain(100)
     p = banded.choose(long)
-    assert p is not None and p.size == 12 and p.n_levels == 101  # two nodes per level (one at the clamp's end)
+    assert p is not None and p.size == 12 and p.n_levels == 100  # 1 200 free unknowns: two nodes per level
     assert banded.choose(long, "dense") is None
     with pytest.raises(ValueError, match="linear_solver"):
         banded.choose(long, "sparse")
+
+
+def _junctions_by_removal(n, edges):
+    """Vertices whose removal leaves their component in three parts or more, by brute force."""
+    from scipy.sparse import csr_matrix
+    from scipy.sparse.csgraph import connected_components
+
+    out = []
+    for v in range(n):
+        keep = [(a, b) for a, b in edges if v not in (a, b)]
+        others = [u for u in range(n) if u != v]
+        g = csr_matrix((np.ones(len(keep) + n), ([a for a, _ in keep] + list(range(n)),
+                                                 [b for _, b in keep] + list(range(n)))), shape=(n, n))
+        _, lab = connected_components(g, directed=False)
+        g0 = csr_matrix((np.ones(len(edges) + n), ([a for a, _ in edges] + list(range(n)),
+                                                   [b for _, b in edges] + list(range(n)))), shape=(n, n))
+        _, lab0 = connected_components(g0, directed=False)
+        mine = [u for u in others if lab0[u] == lab0[v]]
+        if len({lab[u] for u in mine}) >= 3:
+            out.append(v)
+    return out
+
+
+def test_junctions_are_the_vertices_that_split_three_ways():
+    rng = np.random.default_rng(5)
+    for trial in range(40):
+        n = int(rng.integers(2, 25))
+        edges = [(int(rng.integers(0, k)), k) for k in range(1, n) if rng.random() < 0.9]  # a forest
+        edges += [tuple(int(x) for x in rng.integers(0, n, 2)) for _ in range(int(rng.integers(0, 4)))]  # loops
+        r = np.array([a for a, b in edges] + [b for a, b in edges] + list(range(n)), np.int64)
+        c = np.array([b for a, b in edges] + [a for a, b in edges] + list(range(n)), np.int64)
+        assert list(banded._junctions(n, r, c)) == _junctions_by_removal(n, edges), (trial, edges)
+
+
+def test_a_rotor_on_a_tower_factors_as_chains():
+    """Three blades welded to a tower top (the bench_scaling tree): the border of the tower
+    top turns levels of three nodes pairs (36 unknowns) into chains of 12, a seventh of the
+    flops; its factors solve as the dense LU does."""
+    b = jf.ModelBuilder()
+    t = b.add_beam_line("tower", (0, 0, 0), (0, 0, 10.0), 6, SEC)
+    b.add_clamp(t[0])
+    for k in range(3):
+        a = 2 * np.pi * k / 3
+        br = b.add_beam_line(f"blade{k}", (0, 0, 10.0), (0, 10.0 * np.cos(a), 10.0 + 10.0 * np.sin(a)), 6, SEC)
+        b.add_joint(f"weld{k}", t[-1], br[0])
+    model, params = b.build()
+    plain, bordered = banded.plan(model, border=False), banded.plan(model)
+    assert (plain.size, plain.n_border, bordered.size, bordered.n_border) == (36, 0, 12, 6)
+    assert plain.n_levels < 13 + 6  # the tower's levels merged three by three (MERGE_LEVELS)
+    assert banded._cost(bordered.n_levels, 12, 6) < banded._cost(plain.n_levels, 36, 0) / 5
+    st = initial_state(params)
+    terms = static._terms(model, params, st, params.loads)
+    z = jnp.asarray(np.random.default_rng(4).normal(scale=1e-3, size=model.n_unknowns))
+    f = model.free_dofs
+    A = np.asarray(assembly.residual_and_jacobian(terms, z)[1])[np.ix_(f, f)]
+    rhs = np.random.default_rng(6).normal(size=(2, len(f)))
+    s = 1.0 / np.abs(A).max(axis=1)
+    errors = {}
+    for name, p in (("plain", plain), ("bordered", bordered)):
+        B = assembly.residual_and_jacobian(terms, z, p)[1]
+        np.testing.assert_array_equal(banded.to_dense(p, B), A)
+        fac = banded.factor(B)
+        xs = [np.asarray(banded.solve_free(p, fac, jnp.asarray(bb))) for bb in rhs]
+        errors[name] = max(np.max(np.abs(s * (A @ x - bb))) / np.max(np.abs(s[:, None] * A) @ np.abs(x))
+                           for x, bb in zip(xs, rhs))
+    # pivoting stays inside each level in both (cond(A) 1.7e12): 1.2e-13 and 5.7e-14 when
+    # written; the dense path's equilibrated LU reaches 2e-16, numpy's plain one 1e-12
+    assert errors["bordered"] < 1e-13 and errors["plain"] < 3e-13, errors
