@@ -103,7 +103,8 @@ def measure(model, params, solver, repeats):
         t0 = time.perf_counter()
         jax.block_until_ready(jf_(z))
         out[name + "_compile_s"] = time.perf_counter() - t0
-        out[name + "_s"] = best_of(lambda: jf_(z), repeats)
+        # the element kernels alone are short (tens of ms): more calls against the noise
+        out[name + "_s"] = best_of(lambda: jf_(z), repeats if name == "iteration" else 3 * repeats)
     if plan is not None:
         out["levels"], out["block"] = plan.n_levels, plan.size
     return out

@@ -34,7 +34,11 @@ from .state import State
 # (``dynamic.STEP_BATCHED_MIN_ELEMENTS``): inside a step, the per-element kernel's ~100 small
 # matrix products are as many kernel launches, the element-last one's a few loop fusions.
 BATCHED_MIN_ELEMENTS = 64
-BATCH_CHUNK = 256  # at most this many elements per call of an element-last kernel: intermediates stay in cache
+# at most this many elements per call of an element-last kernel (intermediates stay in
+# cache), in two calls at least from half of it: per element at N = 300, one call of 300
+# took 1.1-1.3x the time of two of 150; at N = 10^4, chunks of 500 0.89-0.93x that of 250
+# (the loop's fixed cost per chunk; benchmarks/README.md, "the element-last kernel")
+BATCH_CHUNK = 512
 
 
 class Term(NamedTuple):
@@ -165,8 +169,9 @@ class ElementJacobians(NamedTuple):
 
 
 def _chunks(n):
-    """(number of chunks, chunk size) for n elements: chunks of at most BATCH_CHUNK."""
-    m = -(-n // BATCH_CHUNK)
+    """(number of chunks, chunk size) for n elements: chunks of at most BATCH_CHUNK, two
+    from half of it."""
+    m = max(-(-n // BATCH_CHUNK), 2 if 2 * n > BATCH_CHUNK else 1)
     return m, -(-n // m)
 
 
