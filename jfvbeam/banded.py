@@ -213,7 +213,8 @@ def _cost(n_levels, size, n_border):
 def _layout(vertex, level_v, n_levels, border_v, nz):
     """Slots of the unknowns: interior ones by level, then vertex, then index (node dofs
     before multipliers), levels merged (:data:`MERGE_LEVELS`); the border's last."""
-    u = np.flatnonzero((vertex >= 0) & ~np.isin(vertex, border_v))
+    in_border = np.isin(vertex, border_v) & (vertex >= 0)
+    u = np.flatnonzero((vertex >= 0) & ~in_border)
     lev_u = level_v[vertex[u]]
     order = np.lexsort((u, vertex[u], lev_u))
     u, lev_u = u[order], lev_u[order]
@@ -230,7 +231,7 @@ def _layout(vertex, level_v, n_levels, border_v, nz):
     first = np.concatenate([[0], np.cumsum(counts)[:-1]])
     slot = np.full(nz, -1, np.int64)
     slot[u] = lev_u * size + np.arange(len(u)) - first[lev_u]
-    ub = np.flatnonzero(np.isin(vertex, border_v) & (vertex >= 0))
+    ub = np.flatnonzero(in_border)
     slot[ub] = n_levels * size + np.arange(len(ub))
     pad = np.arange(size)[None, :] >= counts[:, None]
     return int(n_levels), size, slot, pad, len(ub)
@@ -323,21 +324,27 @@ def check_pattern(p: BandedPlan, idx: np.ndarray, what="term"):
                          "(its pattern is not in the model's beams and joints); use linear_solver='dense'")
 
 
+def _offsets(p: BandedPlan):
+    """Where the border's columns, its rows and its corner start in the flat concatenation
+    of the Jacobian's parts (the bands first), and its total size."""
+    n_in, b = p.n_levels * p.size, p.n_border
+    o_col = p.n_levels * 3 * p.size * p.size
+    return o_col, o_col + n_in * b, o_col + 2 * n_in * b, o_col + 2 * n_in * b + b * b
+
+
 def _positions(p: BandedPlan, r, c):
     """Flat positions of entries (r, c) (slots) in the concatenation of the bands, the
     border's columns, its rows and its corner; the total size where not free."""
-    nl, s, b = p.n_levels, p.size, p.n_border
-    n_in = nl * s
-    o_col = nl * 3 * s * s
-    o_row, o_corner = o_col + n_in * b, o_col + 2 * n_in * b
-    total = o_corner + b * b
+    s, b = p.size, p.n_border
+    n_in = p.n_levels * s
+    o_col, o_row, o_corner, total = _offsets(p)
     lr, lc = r // s, c // s
     band = ((lr * 3 + (lc - lr + 1)) * s + r % s) * s + c % s
     rin, cin = r < n_in, c < n_in
     f = np.where(rin & cin, band,
                  np.where(rin, o_col + r * b + (c - n_in),
                           np.where(cin, o_row + (lc * b + (r - n_in)) * s + c % s, o_corner + (r - n_in) * b + (c - n_in))))
-    return np.where((r >= 0) & (c >= 0), f, total), total
+    return np.where((r >= 0) & (c >= 0), f, total)
 
 
 def assemble(p: BandedPlan, blocks):
@@ -347,25 +354,22 @@ def assemble(p: BandedPlan, blocks):
     positions in the (E, k, k) layout (None: that layout; -1: padding) (an
     :class:`~jfvbeam.assembly.ElementJacobians`); unknowns not free are dropped."""
     nl, s, b = p.n_levels, p.size, p.n_border
-    _, total = _positions(p, np.zeros(1, np.int64), np.zeros(1, np.int64))
+    o_col, o_row, o_corner, total = _offsets(p)
     flat = jnp.zeros(total)
     for blk in blocks:
         check_pattern(p, blk.idx)
         sl = p.slot[np.asarray(blk.idx)]  # (E, k)
-        f, _ = _positions(p, sl[:, :, None], sl[:, None, :])
-        f = f.reshape(-1)
+        f = _positions(p, sl[:, :, None], sl[:, None, :]).reshape(-1)
         if blk.pos is not None:
             f = np.where(blk.pos >= 0, f[blk.pos], total)
         flat = flat.at[f].add(blk.values, mode="drop")
-    o_col = nl * 3 * s * s
     bands = flat[:o_col].reshape(nl, 3, s, s)
     eye = jnp.asarray(p.pad, bands.dtype)[:, :, None] * jnp.eye(s)
     bands = bands.at[:, 1].add(eye)
     if not b:
         return bands
-    n_in = nl * s
-    return Bordered(bands, flat[o_col:o_col + n_in * b].reshape(nl, s, b),
-                    flat[o_col + n_in * b:o_col + 2 * n_in * b].reshape(nl, b, s), flat[o_col + 2 * n_in * b:].reshape(b, b))
+    return Bordered(bands, flat[o_col:o_row].reshape(nl, s, b), flat[o_row:o_corner].reshape(nl, b, s),
+                    flat[o_corner:].reshape(b, b))
 
 
 def _equilibrate(bands, col=None, row=None, corner=None):
@@ -429,9 +433,7 @@ def factor(J):
     if not isinstance(J, Bordered):
         return _factor_bands(J)
     dr, dc, dr_b, dc_b = _equilibrate(*J)
-    zc = jnp.zeros_like(dc[:1])
-    scale = jnp.stack([jnp.concatenate([zc, dc[:-1]]), dc, jnp.concatenate([dc[1:], zc])], 1)
-    inner = _factor_bands(J.bands * dr[:, None, :, None] * scale[:, :, None, :])
+    inner = _factor_bands(_scaled(J.bands, dr, dc))  # balanced again inside, without the border
     col = J.col * dr[:, :, None] * dc_b
     row = J.row * dr_b[None, :, None] * dc[:, None, :]
     X = solve(inner, col)
@@ -439,13 +441,17 @@ def factor(J):
     return BorderedLU(inner, X, row, dense.lu_factor(S), dr, dc, dr_b, dc_b)
 
 
+def _scaled(bands, dr, dc):
+    """``diag(dr) A diag(dc)`` on the band layout."""
+    zc = jnp.zeros_like(dc[:1])
+    cols = jnp.stack([jnp.concatenate([zc, dc[:-1]]), dc, jnp.concatenate([dc[1:], zc])], 1)
+    return bands * dr[:, None, :, None] * cols[:, :, None, :]
+
+
 def _factor_bands(bands) -> BandedLU:
     """Equilibrated block LU: ``D_l = A_l - L_l D_{l-1}^-1 U_{l-1}``, ``G_l = D_l^-1 U_l``."""
     dr, dc = _equilibrate(bands)
-    zc = jnp.zeros_like(dc[:1])
-    dc_prev = jnp.concatenate([zc, dc[:-1]])
-    dc_next = jnp.concatenate([dc[1:], zc])
-    A = bands * dr[:, None, :, None] * jnp.stack([dc_prev, dc, dc_next], 1)[:, :, None, :]
+    A = _scaled(bands, dr, dc)
     eye = jnp.eye(A.shape[-1])
 
     def step(G_prev, blk):

@@ -155,18 +155,15 @@ def _junctions_by_removal(n, edges):
     from scipy.sparse import csr_matrix
     from scipy.sparse.csgraph import connected_components
 
+    def labels(pairs):  # component of each vertex (self-loops keep every vertex in the graph)
+        rows, cols = [a for a, _ in pairs] + list(range(n)), [b for _, b in pairs] + list(range(n))
+        return connected_components(csr_matrix((np.ones(len(rows)), (rows, cols)), shape=(n, n)), directed=False)[1]
+
+    whole = labels(edges)
     out = []
     for v in range(n):
-        keep = [(a, b) for a, b in edges if v not in (a, b)]
-        others = [u for u in range(n) if u != v]
-        g = csr_matrix((np.ones(len(keep) + n), ([a for a, _ in keep] + list(range(n)),
-                                                 [b for _, b in keep] + list(range(n)))), shape=(n, n))
-        _, lab = connected_components(g, directed=False)
-        g0 = csr_matrix((np.ones(len(edges) + n), ([a for a, _ in edges] + list(range(n)),
-                                                   [b for _, b in edges] + list(range(n)))), shape=(n, n))
-        _, lab0 = connected_components(g0, directed=False)
-        mine = [u for u in others if lab0[u] == lab0[v]]
-        if len({lab[u] for u in mine}) >= 3:
+        lab = labels([(a, b) for a, b in edges if v not in (a, b)])
+        if len({lab[u] for u in range(n) if u != v and whole[u] == whole[v]}) >= 3:
             out.append(v)
     return out
 
