@@ -71,9 +71,9 @@ def node_term(conn, kernel, data, with_aux=False, jacobian=None, batched_jacobia
         J, out, aux = jacobian(z.reshape(k, 6), d)
         return J.reshape(6 * k, 6 * k), out.reshape(-1), aux
 
-    def flat_batched(z, d):
-        J, out, aux = batched_jacobian(z.reshape(-1, k, 6), d)
-        return J.reshape(6 * k, 6 * k, -1), out.reshape(6 * k, -1), aux
+    def flat_batched(z, d, jacobian=True):
+        J, out, aux = batched_jacobian(z.reshape(-1, k, 6), d, jacobian)
+        return None if J is None else J.reshape(6 * k, 6 * k, -1), out.reshape(6 * k, -1), aux
 
     return Term(node_dofs(conn), flat, data, None if jacobian is None else flat_jacobian,
                 None if batched_jacobian is None else flat_batched)
@@ -151,7 +151,7 @@ def residual(terms, z, batched_from: int | None = None):
     auxs = []
     for t in terms:
         if batched_from is not None and takes_batched_path(t, batched_from):
-            out, _, aux = _batched_jacobian(t, z)
+            out, _, aux = _batched_jacobian(t, z, jacobian=False)
         else:
             out, aux = jax.vmap(t.kernel)(z[t.idx], t.data)
         r = r.at[t.idx.reshape(-1)].add(out.reshape(-1))
@@ -181,24 +181,26 @@ def takes_batched_path(t: Term, batched_from: int = BATCHED_MIN_ELEMENTS):
     return t.batched_jacobian is not None and t.idx.shape[0] >= batched_from
 
 
-def _batched_jacobian(t: Term, z):
-    """Residual (E, k), :class:`ElementJacobians` and aux output (element axis first) of a
-    term's element-last kernel, run in ``lax.map`` chunks (the last one padded with copies
-    of element 0, dropped)."""
+def _batched_jacobian(t: Term, z, jacobian=True):
+    """Residual (E, k), :class:`ElementJacobians` (``None`` without ``jacobian``) and aux
+    output (element axis first) of a term's element-last kernel, run in ``lax.map`` chunks
+    (the last one padded with copies of element 0, dropped)."""
     n, k = t.idx.shape
     m, c = _chunks(n)
     sel = np.concatenate([np.arange(n), np.zeros(m * c - n, int)])
     elem = np.concatenate([np.arange(n), np.full(m * c - n, -1)])
     zl, data = z[t.idx[sel]], t.data if m * c == n else jax.tree.map(lambda a: a[sel], t.data)
     if m == 1:
-        J, r, aux = jax.tree.map(lambda a: a[None], t.batched_jacobian(zl, data))
+        J, r, aux = jax.tree.map(lambda a: a[None], t.batched_jacobian(zl, data, jacobian))
     else:
         split = lambda a: a.reshape((m, c) + a.shape[1:])
-        J, r, aux = jax.lax.map(lambda a: t.batched_jacobian(*a), (split(zl), jax.tree.map(split, data)))
+        J, r, aux = jax.lax.map(lambda a: t.batched_jacobian(*a, jacobian), (split(zl), jax.tree.map(split, data)))
     aux = jax.tree.map(lambda a: jnp.moveaxis(a, -1, 1).reshape((m * c,) + a.shape[1:-1])[:n], aux)
+    r_full = jnp.swapaxes(r, 1, 2).reshape(m * c, k)[:n]
+    if not jacobian:
+        return r_full, None, aux
     e = elem.reshape(m, 1, 1, c)  # J (m, k, k, c): entry (i, a, b, j) of element i c + j
     pos = np.where(e >= 0, (e * k + np.arange(k)[:, None, None]) * k + np.arange(k)[:, None], -1)
-    r_full = jnp.swapaxes(r, 1, 2).reshape(m * c, k)[:n]
     return r_full, ElementJacobians(t.idx, J.reshape(-1), pos.reshape(-1)), aux
 
 

@@ -25,8 +25,8 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from .. import _config, assembly, banded, integrators, programs, small, timefunctions
-from ..elements import beam3, inertia, joints, loads
+from .. import _config, assembly, banded, integrators, programs, small, timefunctions, traced
+from ..elements import aero, beam3, inertia, joints, loads
 from ..errors import SolverError, Status
 from ..implicit import implicit_root, least_squares
 from ..model import LoadParams, Model, Params
@@ -157,18 +157,24 @@ def _kin_data(ctx: _Ctx, st: State, hist, conn):
 
 def _node_dyn_term(ctx, conn, fn, data, st, hist, with_aux=False, fused=True):
     """Term over nodes ``conn`` whose kernel ``fn(q, kin, data)`` needs the kinematics;
-    ``fused``: the kernel's small products as :mod:`jfvbeam.small`'s multiply-adds."""
-    k = conn.shape[1]
+    ``fn`` a module-level function with every traced input in ``data``, so that the kernel
+    is traced once per program (:mod:`jfvbeam.traced`); ``fused``: the kernel's small
+    products as :mod:`jfvbeam.small`'s multiply-adds."""
 
     def kernel(z, d):
-        dd, kd = d
-        with small.products(fused):
-            q, kin = _local(ctx, z.reshape(k, 6), kd)
-            out = fn(q, kin, dd)
-        out, aux = out if with_aux else (out, None)
-        return out.reshape(-1), aux
+        return _dyn_kernel(ctx.mode, ctx.kind, fn, with_aux, fused, z, d, ctx.c, ctx.t)
 
     return assembly.Term(assembly.node_dofs(conn), kernel, (data, _kin_data(ctx, st, hist, conn)))
+
+
+@traced.once(static_argnames=("mode", "kind", "fn", "with_aux", "fused"))
+def _dyn_kernel(mode, kind, fn, with_aux, fused, z, d, c, t):
+    dd, kd = d
+    with small.products(fused):
+        q, kin = _local(_Ctx(mode, kind, c, t), z.reshape(-1, 6), kd)
+        out = fn(q, kin, dd)
+    out, aux = out if with_aux else (out, None)
+    return out.reshape(-1), aux
 
 
 def _joint_terms(ctx: _Ctx, model: Model, params: Params, st: State, hist):
@@ -197,33 +203,36 @@ def _joint_accel_kernel(kind, t0):
     rotation parameters' rate is the spatial one, ``G(0) = I``); only the velocity terms
     ``Phi''|_(a=0)`` (second derivative along ``x_ref + v s``, ``w s``, and the drive's
     time) come out of automatic differentiation."""
-    nn = kind.n_nodes
-
-    def parts(z, data):
-        x_ref, R_ref, d, v, w = data
-        acc, lam = z[: 6 * nn], z[6 * nn :]
-        B = joints.constraint_and_rows(kind, x_ref[0], R_ref[0], x_ref[1], R_ref[1], d, t0)[1]
-
-        def phi(s):
-            x = x_ref + v * s
-            R = R_ref + jax.vmap(rotation_delta_from_g)(w * s) @ R_ref
-            return joints.constraint(kind, x[0], R[0], x[1], R[1], d, t0 + s)
-
-        d1 = lambda s: jax.jvp(phi, (s,), (jnp.ones(()),))[1]  # noqa: E731
-        phidd0 = jax.jvp(d1, (jnp.zeros(()),), (jnp.ones(()),))[1]
-        r = jnp.concatenate([B.T @ lam, B @ acc + phidd0])
-        k = r.shape[0]
-        J = jnp.zeros((k, k)).at[: 6 * nn, 6 * nn :].set(B.T).at[6 * nn :, : 6 * nn].set(B)
-        return J, r
 
     def kernel(z, data):
-        return parts(z, data)[1], None
+        return _joint_accel_parts(kind, z, data, t0)[1], None
 
     def jacobian(z, data):
-        J, r = parts(z, data)
+        J, r = _joint_accel_parts(kind, z, data, t0)
         return J, r, None
 
     return kernel, jacobian
+
+
+@traced.once(static_argnames=("kind",))
+def _joint_accel_parts(kind, z, data, t0):
+    """``(J, r)`` of :func:`_joint_accel_kernel`."""
+    nn = kind.n_nodes
+    x_ref, R_ref, d, v, w = data
+    acc, lam = z[: 6 * nn], z[6 * nn :]
+    B = joints.constraint_and_rows(kind, x_ref[0], R_ref[0], x_ref[1], R_ref[1], d, t0)[1]
+
+    def phi(s):
+        x = x_ref + v * s
+        R = R_ref + jax.vmap(rotation_delta_from_g)(w * s) @ R_ref
+        return joints.constraint(kind, x[0], R[0], x[1], R[1], d, t0 + s)
+
+    d1 = lambda s: jax.jvp(phi, (s,), (jnp.ones(()),))[1]  # noqa: E731
+    phidd0 = jax.jvp(d1, (jnp.zeros(()),), (jnp.ones(()),))[1]
+    r = jnp.concatenate([B.T @ lam, B @ acc + phidd0])
+    k = r.shape[0]
+    J = jnp.zeros((k, k)).at[: 6 * nn, 6 * nn :].set(B.T).at[6 * nn :, : 6 * nn].set(B)
+    return J, r
 
 
 def _local_error(q, q_pred, w):
@@ -246,23 +255,63 @@ def _diverged(st: State, L):
     return bad
 
 
-def _absolute(params: Params):
-    """Kinematics -> absolute kinematics: identity, or the rotating frame's transformation."""
-    frame = params.frame
-    return (lambda k: k) if frame is None else (lambda k: inertia.to_inertial(k, frame))
+def _absolute(kin, frame):
+    """Kinematics -> absolute kinematics: as they are, or out of the rotating ``frame``."""
+    return kin if frame is None else inertia.to_inertial(kin, frame)
+
+
+def _each(n, *shared):
+    """Values shared by a term's ``n`` elements, repeated along a leading axis (the kernel
+    is vmapped over its data)."""
+    return jax.tree_util.tree_map(lambda a: jnp.broadcast_to(a, (n,) + jnp.shape(a)), shared)
+
+
+def _first(kin):
+    return jax.tree_util.tree_map(lambda a: a[0], kin)
+
+
+def _body_inertia(q, kin, d):
+    bodies, (grav, frame) = d
+    return inertia.body_forces(_absolute(_first(kin), frame), bodies, grav)[None, :]
+
+
+def _consistent_inertia(q, kin, d):
+    offset, vm, (grav, frame) = d
+    return inertia.consistent_forces(_absolute(kin, frame), offset, vm, grav)
+
+
+def _beam_aero(q, kin, d):
+    beams, (wind, induced, frame) = d
+    k = _absolute(kin, frame)
+    return aero.beam_loads(k.x, k.R, k.v, k.w, beams, wind, induced)
+
+
+def _body_aero(q, kin, d):
+    bodies, (wind, induced, frame) = d
+    k = _absolute(_first(kin), frame)
+    return aero.body_loads(k.x, k.R, k.v, k.w, bodies, wind, induced)[None, :]
+
+
+def _viscoelastic(q, kin, d):
+    bd, damping = d
+    return beam3.viscoelastic_residual(q, jnp.concatenate([kin.v, kin.g_dot], -1), bd, damping)
+
+
+def _elastic(q, kin, d):
+    return beam3.residual(q, d)
 
 
 def inertia_terms(ctx, model: Model, params: Params, st: State, hist, nodes, bodies, vm, grav):
     """Inertia (and gravity) terms of rigid bodies on ``nodes`` and of consistent beam
     inertia; in a rotating frame (``params.frame``) the kinematics are made absolute."""
-    absolute = _absolute(params)
     terms = []
     if len(nodes):
-        terms.append(_node_dyn_term(ctx, nodes[:, None], lambda q, kin, b: inertia.body_forces(
-            absolute(jax.tree_util.tree_map(lambda a: a[0], kin)), b, grav)[None, :], bodies, st, hist))
+        terms.append(_node_dyn_term(ctx, nodes[:, None], _body_inertia, (bodies, _each(len(nodes), grav, params.frame)),
+                                    st, hist))
     if model.beam_inertia == "consistent":
-        terms.append(_node_dyn_term(ctx, model.beam_nodes, lambda q, kin, d: inertia.consistent_forces(
-            absolute(kin), d[0], d[1], grav), (params.beams.offset, vm), st, hist, fused=False))
+        terms.append(_node_dyn_term(ctx, model.beam_nodes, _consistent_inertia,
+                                    (params.beams.offset, vm, _each(model.n_beams, grav, params.frame)), st, hist,
+                                    fused=False))
     return terms
 
 
@@ -277,26 +326,17 @@ def aero_terms(ctx, model: Model, params: Params, st: State, hist):
     (absolute kinematics in a rotating frame); empty when the model has none."""
     if not model.has_aero:
         return []
-    from ..elements import aero
-
-    absolute = _absolute(params)
     wind = wind_at(model, params, ctx.t)
-    induced = params.aero.induced
+    induced, frame = params.aero.induced, params.frame
     terms = []
     if len(model.aero_beams):
         conn = model.beam_nodes[model.aero_beams]
-
-        def beam_fn(q, kin, d):
-            k = absolute(kin)
-            return aero.beam_loads(k.x, k.R, k.v, k.w, d, wind, induced)
-
-        terms.append(_node_dyn_term(ctx, conn, beam_fn, params.aero.beams, st, hist))
+        terms.append(_node_dyn_term(ctx, conn, _beam_aero, (params.aero.beams, _each(len(conn), wind, induced, frame)),
+                                    st, hist))
     if len(model.aero_nodes):
-        def body_fn(q, kin, d):
-            k = absolute(jax.tree_util.tree_map(lambda a: a[0], kin))
-            return aero.body_loads(k.x, k.R, k.v, k.w, d, wind, induced)[None, :]
-
-        terms.append(_node_dyn_term(ctx, model.aero_nodes[:, None], body_fn, params.aero.bodies, st, hist))
+        terms.append(_node_dyn_term(ctx, model.aero_nodes[:, None], _body_aero,
+                                    (params.aero.bodies, _each(len(model.aero_nodes), wind, induced, frame)), st,
+                                    hist))
     return terms
 
 
@@ -322,18 +362,13 @@ def _terms(ctx: _Ctx, model: Model, params: Params, st: State, hist, lp: LoadPar
     if model.n_beams:
         bd = assembly.beam_data(model, params, st, dN=dv.dN)
         if model.has_damping:
-            def visc(q, kin, d):
-                bdd, E = d
-                q_dot = jnp.concatenate([kin.v, kin.g_dot], -1)
-                return beam3.viscoelastic_residual(q, q_dot, bdd, E)
-
-            terms.append(_node_dyn_term(ctx, model.beam_nodes, visc, (bd, params.beams.damping), st, hist, True))
+            terms.append(_node_dyn_term(ctx, model.beam_nodes, _viscoelastic, (bd, params.beams.damping), st, hist,
+                                        True))
         else:
             if ctx.mode == "step":
                 terms.append(assembly.beam_term(model, params, st, data=bd))
             else:  # configuration fixed: elastic forces do not depend on the accelerations
-                terms.append(_node_dyn_term(ctx, model.beam_nodes, lambda q, kin, d: beam3.residual(q, d), bd, st,
-                                            hist, True))
+                terms.append(_node_dyn_term(ctx, model.beam_nodes, _elastic, bd, st, hist, True))
     terms += inertia_terms(ctx, model, params, st, hist, inertia_nodes(model), dv.bodies, dv.vm, grav)
     terms += aero_terms(ctx, model, params, st, hist)
     if ctx.mode == "step":

@@ -33,10 +33,8 @@ def _lin_terms(mode, model: Model, params: Params, st: State, dv):
     if model.n_beams:
         bd = assembly.beam_data(model, params, st, dN=dv.dN)
         if model.has_damping:
-            def visc(q, kin, d):
-                return beam3.viscoelastic_residual(q, jnp.concatenate([kin.v, kin.g_dot], -1), d[0], d[1])
-
-            terms.append(dyn._node_dyn_term(ctx, model.beam_nodes, visc, (bd, params.beams.damping), st, None, True))
+            terms.append(dyn._node_dyn_term(ctx, model.beam_nodes, dyn._viscoelastic, (bd, params.beams.damping), st,
+                                            None, True))
         elif mode == "static":
             terms.append(assembly.beam_term(model, params, st, data=bd))
     terms += dyn.inertia_terms(ctx, model, params, st, None, dyn.inertia_nodes(model), dv.bodies, dv.vm, grav)

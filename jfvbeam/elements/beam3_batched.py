@@ -31,6 +31,7 @@ from __future__ import annotations
 
 import jax.numpy as jnp
 
+from .. import traced
 from .beam3 import N_EVAL, BeamData, BeamSections, beam_scope
 
 # products as one broadcast multiply and a sum below REDUCE_BELOW elements per call, else
@@ -93,13 +94,16 @@ def _at_points(W, v):
     return jnp.stack([w(j, 0) * v[0] + w(j, 1) * v[1] + w(j, 2) * v[2] for j in range(2)])
 
 
+@traced.once(static_argnames=("jacobian",))
 @beam_scope
-def residual_jacobian(q, d: BeamData):
+def residual_jacobian(q, d: BeamData, jacobian: bool = True):
     """Residual, Jacobian and section report of E elements: ``q`` (E, 3, 6), ``d`` with
     leading axis E -> ``(J (3, 6, 3, 6, E), r (3, 6, E), BeamSections)``, element axis last,
     ``J[i, :, k, :, e] = d r_i / d q_k`` of element e (forces in N, moments in N m, about
     the nodes, global frame); the report's fields as :class:`beam3.BeamSections`'s, each
-    with the element axis last.  Unused outputs cost nothing under jit (XLA drops them)."""
+    with the element axis last.  ``jacobian=False``: ``J`` is ``None`` and its operations
+    are not even traced (unused outputs would cost nothing at run time, XLA drops them,
+    but they would be traced and lowered)."""
     last = lambda a: jnp.moveaxis(a, 0, -1)
     q = last(q)
     u, g = q[:, :3], q[:, 3:]
@@ -134,6 +138,10 @@ def residual_jacobian(q, d: BeamData):
                    m[1] - m[0] + _cross(pos[1] - x[1], t[1]) - _cross(pos[0] - x[1], t[0]),
                    -m[1] - _cross(pos[1] - x[2], t[1])])
     r = jnp.concatenate([F, M], 1)
+    psi = jnp.concatenate([eps, kap], 1)
+    sections = BeamSections(R, psi, th, jnp.concatenate([t, m], 1), pos)
+    if not jacobian:
+        return None, r, sections
     # variations
     P = -_mm(_skew(a), _G(g, c_n))  # (3 nodes, 3, 3, E)
     H = -0.5 * c_s[:, None, None, :] * (v[:, :, None, :] * g_s[:, None, :, :] + _skew(g_p))  # H(g_s, g')
@@ -161,5 +169,4 @@ def residual_jacobian(q, d: BeamData):
         return jnp.stack(cols, 1)
 
     J = jnp.stack([reaching(0, 0), reaching(1, 1) - reaching(1, 0), -reaching(2, 1)])
-    psi = jnp.concatenate([eps, kap], 1)
-    return J, r, BeamSections(R, psi, th, jnp.concatenate([t, m], 1), pos)
+    return J, r, sections

@@ -29,7 +29,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from .. import small, timefunctions
+from .. import small, timefunctions, traced
 from .beam3 import element_scope
 
 _scope = element_scope("jfvbeam.joint")
@@ -176,6 +176,22 @@ def _split(kind, q):
     return qa, qb
 
 
+def _config(q, x_ref, R_ref):
+    return x_ref + q[:3], R_ref + small.mm(small.rotation_delta(q[3:]), R_ref)
+
+
+@traced.once(static_argnames=("kind",))
+@_scope
+def _constraint_rows(kind: JointKind, q, data, t):
+    """``(Phi, B)`` of one joint at its nodes' unknowns ``q`` (6 n_nodes,) about the
+    reference ``data = (x_ref, R_ref, JointData)``, at time ``t``."""
+    x_ref, R_ref, d = data
+    qa, qb = _split(kind, q)
+    xa, Ra = _config(qa, x_ref[0], R_ref[0])
+    xb, Rb = _config(qb, x_ref[1], R_ref[1])
+    return constraint_and_rows(kind, xa, Ra, xb, Rb, d, t)
+
+
 def make_kernel(kind: JointKind, t):
     """``(kernel, jacobian)`` for joints of ``kind`` at time ``t``, as for an
     :class:`~jfvbeam.assembly.Term`: ``kernel(z_loc, (x_ref, R_ref, JointData)) -> (r_loc,
@@ -189,30 +205,17 @@ def make_kernel(kind: JointKind, t):
     """
     nn = kind.n_nodes
 
-    def config(q, x_ref, R_ref):
-        x = x_ref + q[:3]
-        R = R_ref + small.mm(small.rotation_delta(q[3:]), R_ref)
-        return x, R
-
-    def rows(q, data):
-        x_ref, R_ref, d = data
-        qa, qb = _split(kind, q)
-        xa, Ra = config(qa, x_ref[0], R_ref[0])
-        xb, Rb = config(qb, x_ref[1], R_ref[1])
-        return constraint_and_rows(kind, xa, Ra, xb, Rb, d, t)
-
     @_scope
     def kernel(z, data):
-        q, lam = z[: 6 * nn], z[6 * nn :]
-        phi, B = rows(q, data)
-        return jnp.concatenate([small.mtv(B, lam), phi]), None
+        phi, B = _constraint_rows(kind, z[: 6 * nn], data, t)
+        return jnp.concatenate([small.mtv(B, z[6 * nn :]), phi]), None
 
     @_scope
     def jacobian(z, data):
         q, lam = z[: 6 * nn], z[6 * nn :]
 
         def forces(qq):
-            phi, B = rows(qq, data)
+            phi, B = _constraint_rows(kind, qq, data, t)
             return small.mtv(B, lam), (phi, B)
 
         K, (phi, B) = jax.jacfwd(forces, has_aux=True)(q)
