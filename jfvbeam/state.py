@@ -5,6 +5,7 @@ from __future__ import annotations
 from typing import NamedTuple
 
 import jax.numpy as jnp
+import numpy as np
 
 from .model import LoadParams, Params
 from .rotations import rotation_delta_from_g
@@ -28,15 +29,17 @@ class State(NamedTuple):
 
 
 def initial_state(params: Params) -> State:
-    """Stress-free initial state: the built geometry with no load applied."""
+    """Stress-free initial state: the built geometry with no load applied.  The zeros are
+    numpy arrays: made outside a trace, a ``jnp`` array of a new shape would compile a
+    program of its own (tens of ms each, on a model's first call)."""
     E = params.beams.stiffness.shape[0]
     return State(
         x=params.nodes.position,
         R=params.nodes.orientation,
         sec_R=params.beams.orientation,
-        sec_eps=jnp.zeros((E, 2, 3)),
-        sec_kap=jnp.zeros((E, 2, 3)),
-        loads=LoadParams(*(jnp.zeros_like(a) for a in params.loads)),
+        sec_eps=np.zeros((E, 2, 3)),
+        sec_kap=np.zeros((E, 2, 3)),
+        loads=LoadParams(*(np.zeros(np.shape(a)) for a in params.loads)),
     )
 
 

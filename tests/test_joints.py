@@ -276,6 +276,37 @@ def test_closed_form_constraint_rows_equal_autodiff_of_the_constraint():
         np.testing.assert_allclose(B, jax.jacfwd(moved)(z0), rtol=0, atol=4e-15, err_msg=str(kind))
 
 
+def test_closed_form_geometric_stiffness_equals_autodiff_of_the_reactions():
+    """The joints' geometric stiffness ``d(B^T lambda)`` (closed form) against forward-mode
+    differentiation of the reactions ``B^T lambda`` (closed-form rows) under spatial virtual
+    motions of both sides, every joint kind, random frames, offsets and multipliers."""
+    import jax
+    import jax.numpy as jnp
+
+    from jfvbeam.elements import joints
+    from jfvbeam.rotations import rotation_delta_from_g, rotation_from_g
+
+    rng = np.random.default_rng(17)
+    rot = lambda: np.asarray(rotation_from_g(rng.normal(size=3)))
+    for kind in _joint_kinds():
+        d = joints.JointData(rng.normal(size=3), rot(), rng.normal(size=3), rot(), jnp.asarray([0.4, 3.0, 0.2, 0.0]))
+        xa, Ra, xb, Rb, t = rng.normal(size=3), rot(), rng.normal(size=3), rot(), 0.7
+        lam = rng.normal(size=kind.n_equations)
+        theta = joints.drive_angle(kind, d.drive, t)
+
+        def reactions(dz):
+            a = (xa + dz[:3], Ra + rotation_delta_from_g(dz[3:6]) @ Ra)
+            b = (xb, Rb) if kind.grounded else (xb + dz[6:9], Rb + rotation_delta_from_g(dz[9:12]) @ Rb)
+            Pa, Fa, Pb, Fb, xb_ = joints._sides(kind, *a, *b, d, theta)
+            return joints._rows(kind, a[0], Pa, Fa, xb_, Pb, Fb).T @ lam
+
+        Pa, Fa, Pb, Fb, xb_ = joints._sides(kind, xa, Ra, xb, Rb, d, theta)
+        K = joints._stiffness(kind, xa, Pa, Fa, xb_, Pb, Fb, lam)
+        K_ref = jax.jacfwd(reactions)(jnp.zeros(6 * kind.n_nodes))
+        scale = 1.0 + float(np.max(np.abs(K_ref)))
+        np.testing.assert_allclose(K, K_ref, rtol=0, atol=1e-14 * scale, err_msg=str(kind))
+
+
 def test_acceleration_level_joint_rows_equal_autodiff_of_the_constraint_path():
     """The consistent start's joint rows (``B^T lambda`` and ``Phi'' = B a + Phi''|_(a=0)``,
     Jacobian ``[[0, B^T], [B, 0]]`` in closed form) against the second time derivative,
@@ -331,8 +362,8 @@ def test_acceleration_level_joint_rows_equal_autodiff_of_the_constraint_path():
 
 
 def test_step_joint_jacobian_equals_forward_mode_of_the_kernel():
-    """The step kernel's Jacobian ``[[K, B^T], [B T, 0]]`` (closed-form rows, forward mode
-    only for the geometric stiffness K) against ``jax.jacfwd`` of the whole kernel, away
+    """The step kernel's Jacobian ``[[K T, B^T], [B T, 0]]`` (closed-form rows and geometric
+    stiffness K) against ``jax.jacfwd`` of the whole kernel, away
     from the reference (random increments, multipliers, frames and offsets), on the drive
     kinds, both welds and a sample of the rest."""
     import jax

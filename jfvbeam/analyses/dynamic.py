@@ -521,7 +521,7 @@ def _build_run(model: Model, kind: str, opts: NewtonOptions, save_every: int, n_
         return res.q, (res.status, res.iterations, res.residual_norm, res.factorization, res.jacobians)
 
     solve_step = implicit_root(_residual, _jacobian, _solve, free, plan)
-    error_weights = dof_weights(N, 1.0, L)[1][: 6 * N]  # Newton's unknown scaling (x / L, g)
+    error_weights = np.tile(np.r_[np.full(3, 1.0 / L), np.ones(3)], N)  # Newton's unknown scaling (x / L, g)
 
     def step(params, carry: _Carry, h, rho, t_stop, tol):
         """Advance by at most ``h`` (cut on failure) until ``t_stop``."""
@@ -1063,14 +1063,13 @@ def simulate(model: Model, params: Params, t_end: float, dt: float, *, integrato
     fns = model.cached(key, build)
     if restart is None:
         st0 = initial_state(params) if state is None else state._replace(loads=initial_state(params).loads)
-        carry0, k0 = fns[0](params, st0, jnp.float64(dt)), 0
+        carry0, k0 = fns[0](params, st0, np.float64(dt)), 0
     else:
         carry0, k0 = restart.carry, restart.step
         if restart.factorization != kept:  # another linear solver or Newton method: fresh factors
             carry0 = carry0._replace(jac=_jac_start(model, kept))
-    tol = jnp.float64(error_tol if control else jnp.inf)
-    carry, outs = fns[1](params, carry0, jnp.float64(dt), jnp.float64(rho_inf), jnp.int32(k0), tol,
-                         jnp.int32(n_steps))
+    tol = np.float64(error_tol if control else np.inf)  # numpy scalars: no eager conversion programs
+    carry, outs = fns[1](params, carry0, np.float64(dt), np.float64(rho_inf), np.int32(k0), tol, np.int32(n_steps))
     outs = jax.tree_util.tree_map(lambda a: np.asarray(a)[: n_out + 1], outs)
     status = Status(int(carry.status))
     if status != Status.SUCCESS and raise_on_failure:

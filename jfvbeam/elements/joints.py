@@ -180,16 +180,85 @@ def _config(q, x_ref, R_ref):
     return x_ref + q[:3], R_ref + small.mm(small.rotation_delta(q[3:]), R_ref)
 
 
-@traced.once(static_argnames=("kind",))
-@_scope
-def _constraint_rows(kind: JointKind, q, data, t):
-    """``(Phi, B)`` of one joint at its nodes' unknowns ``q`` (6 n_nodes,) about the
-    reference ``data = (x_ref, R_ref, JointData)``, at time ``t``."""
+def _configuration(kind: JointKind, q, data, t):
+    """``(xa, Pa, Fa, xb, Pb, Fb)`` of one joint at its nodes' unknowns ``q`` (6 n_nodes,)
+    about the reference ``data = (x_ref, R_ref, JointData)``, at time ``t``."""
     x_ref, R_ref, d = data
     qa, qb = _split(kind, q)
     xa, Ra = _config(qa, x_ref[0], R_ref[0])
     xb, Rb = _config(qb, x_ref[1], R_ref[1])
-    return constraint_and_rows(kind, xa, Ra, xb, Rb, d, t)
+    Pa, Fa, Pb, Fb, xb = _sides(kind, xa, Ra, xb, Rb, d, drive_angle(kind, d.drive, t))
+    return xa, Pa, Fa, xb, Pb, Fb
+
+
+@traced.once(static_argnames=("kind",))
+@_scope
+def _constraint_rows(kind: JointKind, q, data, t):
+    """``(Phi, B)`` of one joint (:func:`_configuration`'s arguments)."""
+    xa, Pa, Fa, xb, Pb, Fb = _configuration(kind, q, data, t)
+    return _equations(kind, Pa, Fa, Pb, Fb), _rows(kind, xa, Pa, Fa, xb, Pb, Fb)
+
+
+def _stiffness(kind: JointKind, xa, Pa, Fa, xb, Pb, Fb, lam):
+    """Geometric stiffness ``d(B^T lambda) / d(dx_a, dth_a, dx_b, dth_b)`` at fixed
+    ``lambda`` (12, 12; 6, 6 grounded), spatial virtual motions, in closed form: every
+    vector of :func:`_rows` turns with its side (``d v = dth x v``), the attachment points
+    move with their nodes."""
+    sk, mm = small.skew, small.mm
+    blocks = {}  # (row block, column block) -> 3x3; blocks x_a, th_a, x_b, th_b
+
+    def add(i, j, M):
+        blocks[i, j] = blocks[i, j] + M if (i, j) in blocks else M
+
+    e = 0
+    lock = _locked(kind)
+    if lock.size:  # rows [n, -n [ra]x, -n, n [s]x], n = Fb e_i, ra = Pa - xa, s = Pa - xb
+        rax, sx = sk(Pa - xa), sk(Pa - xb)
+        for i in lock:
+            nx, l = sk(Fb[:, i]), lam[e]
+            e += 1
+            nra, ran = l * mm(nx, rax), l * mm(rax, nx)
+            add(0, 3, -l * nx)
+            add(1, 1, nra), add(1, 3, -ran)
+            add(2, 3, l * nx)
+            add(3, 0, l * nx), add(3, 1, -nra), add(3, 2, -l * nx), add(3, 3, l * mm(sx, nx))
+    if kind.rot == "all":  # rows [0, A, 0, -A], A = 1/2 (tr C I - C) Fb^T, C = Fb^T Fa
+        l = lam[e: e + 3]
+        e += 3
+        C, M = small.mtm(Fb, Fa), small.mm(Fa, Fb.T)
+        ax = 0.5 * jnp.stack([M[2, 1] - M[1, 2], M[0, 2] - M[2, 0], M[1, 0] - M[0, 1]])
+        Fl = small.mv(Fb, l)
+        Ka = 0.5 * mm(Fb, -2.0 * l[:, None] * ax[None, :] - mm(Fa.T, sk(Fl)))
+        v = (C[0, 0] + C[1, 1] + C[2, 2]) * l - small.mtv(C, l)
+        Kb = -Ka - 0.5 * sk(small.mv(Fb, v))
+        add(1, 1, Ka), add(1, 3, Kb), add(3, 1, -Ka), add(3, 3, -Kb)
+    for a, b in _axis_pairs(kind):  # rows [0, c, 0, -c], c = u x w
+        ux, wx, l = sk(Fa[:, a]), sk(Fb[:, b]), lam[e]
+        e += 1
+        wu, uw = l * mm(wx, ux), l * mm(ux, wx)
+        add(1, 1, wu), add(1, 3, -uw), add(3, 1, -wu), add(3, 3, uw)
+    nb = 2 * kind.n_nodes
+    Z = jnp.zeros((3, 3))
+    return jnp.concatenate([jnp.concatenate([blocks.get((i, j), Z) for j in range(nb)], 1) for i in range(nb)], 0)
+
+
+@traced.once(static_argnames=("kind",))
+@_scope
+def _step_jacobian(kind: JointKind, z, data, t):
+    """``(J, r)`` of :func:`make_kernel`'s ``jacobian``."""
+    nn = kind.n_nodes
+    q, lam = z[: 6 * nn], z[6 * nn:]
+    xa, Pa, Fa, xb, Pb, Fb = _configuration(kind, q, data, t)
+    phi, B = _equations(kind, Pa, Fa, Pb, Fb), _rows(kind, xa, Pa, Fa, xb, Pb, Fb)
+    Gs = [small.G(q[6 * i + 3: 6 * i + 6]) for i in range(nn)]
+    BT = jnp.concatenate([blk for i in range(nn) for blk in (B[:, 6 * i: 6 * i + 3],
+                                                            small.mm(B[:, 6 * i + 3: 6 * i + 6], Gs[i]))], 1)
+    Ks = _stiffness(kind, xa, Pa, Fa, xb, Pb, Fb, lam)
+    K = jnp.concatenate([blk for i in range(nn) for blk in (Ks[:, 6 * i: 6 * i + 3],
+                                                           small.mm(Ks[:, 6 * i + 3: 6 * i + 6], Gs[i]))], 1)
+    ne = phi.shape[0]
+    J = jnp.concatenate([jnp.concatenate([K, B.T], 1), jnp.concatenate([BT, jnp.zeros((ne, ne))], 1)], 0)
+    return J, jnp.concatenate([small.mtv(B, lam), phi])
 
 
 def make_kernel(kind: JointKind, t):
@@ -198,32 +267,21 @@ def make_kernel(kind: JointKind, t):
     None)`` and ``jacobian(z_loc, data) -> (J, r_loc, None)``.
 
     ``z_loc = [q_a, (q_b), lambda]``; ``x_ref`` (2, 3), ``R_ref`` (2, 3, 3) the sides' reference.
-    The Jacobian is ``[[K, B^T], [B T, 0]]``: ``B`` the closed-form rows of :func:`_rows`
+    The Jacobian is ``[[K T, B^T], [B T, 0]]``: ``B`` the closed-form rows of :func:`_rows`
     (spatial virtual motions), ``T = diag(I, G(g_a), I, G(g_b))`` turning parameter
-    increments into spatial rotations, and only the geometric stiffness ``K = d(B^T
-    lambda)/dq`` from forward-mode differentiation (6 or 12 tangents, not 6 n + n_eq).
+    increments into spatial rotations, and ``K = d(B^T lambda)/d(dx, dth)`` the geometric
+    stiffness, in closed form too (:func:`_stiffness`).
     """
     nn = kind.n_nodes
 
     @_scope
     def kernel(z, data):
         phi, B = _constraint_rows(kind, z[: 6 * nn], data, t)
-        return jnp.concatenate([small.mtv(B, z[6 * nn :]), phi]), None
+        return jnp.concatenate([small.mtv(B, z[6 * nn:]), phi]), None
 
-    @_scope
     def jacobian(z, data):
-        q, lam = z[: 6 * nn], z[6 * nn :]
-
-        def forces(qq):
-            phi, B = _constraint_rows(kind, qq, data, t)
-            return small.mtv(B, lam), (phi, B)
-
-        K, (phi, B) = jax.jacfwd(forces, has_aux=True)(q)
-        BT = jnp.concatenate([blk for i in range(nn) for blk in
-                              (B[:, 6 * i: 6 * i + 3], small.mm(B[:, 6 * i + 3: 6 * i + 6], small.G(q[6 * i + 3: 6 * i + 6])))], 1)
-        ne = phi.shape[0]
-        J = jnp.concatenate([jnp.concatenate([K, B.T], 1), jnp.concatenate([BT, jnp.zeros((ne, ne))], 1)], 0)
-        return J, jnp.concatenate([small.mtv(B, lam), phi]), None
+        J, r = _step_jacobian(kind, z, data, t)
+        return J, r, None
 
     return kernel, jacobian
 
