@@ -146,6 +146,34 @@ def kinematics(kind, q, x_ref, R_ref, hs: History, c: Coefficients) -> Kinematic
     return Kinematics(x, R, v, w, a, wd, g_dot)
 
 
+class Rates(NamedTuple):
+    """Derivatives of one node's step kinematics (:func:`kinematics`) with respect to its
+    unknowns ``q = (u, g)``: ``da/du = a_u I``, ``dw/dg`` (3, 3), ``dwd/dg`` (3, 3) and the
+    spatial rotation ``dtheta/dg = G(g)``."""
+
+    a_u: jnp.ndarray
+    w_g: jnp.ndarray
+    wd_g: jnp.ndarray
+    G: jnp.ndarray
+
+
+def rates(kind, q, hs: History, c: Coefficients) -> Rates:
+    """:class:`Rates` of :func:`kinematics` at ``q`` (closed form)."""
+    g = q[3:]
+    G = small.G(g)
+    eye = jnp.eye(3)
+    if kind == "galpha":
+        h, be, ga = c.h, c.beta, c.gamma
+        k = (1.0 - c.am) / ((1.0 - c.af) * be * h * h)  # d aa-based accelerations
+        return Rates(k, ga / (be * h) * eye, k * eye, G)
+    g_dot = (g - c.a2 * hs.g_prev - c.B1 * hs.w - c.B2 * hs.gd_prev) / c.B0
+    cg = small._c(g)
+    # d(G(g) g_dot) = dG[dg] g_dot + G dg / B0, dG[dg] v = -(c^2/2)(g.dg)(v + g x v / 2) - (c/2) v x dg
+    w_g = (-0.5 * cg * cg * (g_dot + 0.5 * small.cross(g, g_dot))[:, None] * g[None, :]
+           - 0.5 * cg * small.skew(g_dot) + G / c.B0)
+    return Rates(1.0 / (c.B0 * c.B0), w_g, w_g / c.B0, G)
+
+
 def algorithmic(kind, q, hs: History, c: Coefficients):
     """Generalised-alpha algorithmic accelerations of the converged step, (N, 3) each."""
     if kind != "galpha":

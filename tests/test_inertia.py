@@ -104,3 +104,25 @@ def test_inertia_jacobian_matches_finite_differences(beam_inertia):
     scale = np.max(np.abs(Jfd))
     # central differences: truncation ~ h^2 |r'''| and round-off ~ eps |r| / h, relative ~1e-8
     assert np.max(np.abs(np.asarray(J) - Jfd)) < 1e-7 * scale
+
+
+@pytest.mark.parametrize("kind", ["ms", "galpha", "trapezoidal", "euler"])
+def test_rigid_body_step_jacobian_in_closed_form_equals_forward_mode(kind):
+    """The time step's rigid-body Jacobian (closed form: ``inertia.body_forces_jacobian``
+    with ``integrators.rates``) against ``jax.jacfwd`` of the body's step residual, at
+    random increments, histories, bodies (offset centre of mass, full inertia) and
+    coefficients of each integrator."""
+    rng = np.random.default_rng(5)
+    rot = np.asarray(jf.rotations.rotation_from_g(rng.normal(size=3)))
+    A = rng.normal(size=(3, 3))
+    body = inertia.RigidBody(jnp.asarray(2.5), jnp.asarray(rng.normal(size=3)), jnp.asarray(A @ A.T + np.eye(3)))
+    hist = integrators.History(*(jnp.asarray(rng.normal(size=(1, 3))) for _ in integrators.History._fields))
+    c = integrators.coefficients(kind, 0.6, 0.01, 0.012, False)
+    d = ((body, (jnp.asarray([0.0, 0.0, -9.81]), None)), (jnp.asarray(rng.normal(size=(1, 3))), rot[None], hist))
+    for scale in (1e-3, 0.3):
+        z = jnp.asarray(scale * rng.normal(size=6))
+        J, r, _ = dyn._dyn_jacobian(kind, dyn._body_inertia, dyn._body_inertia_jacobian, True, z, d, c, 0.0)
+        f = lambda zz: dyn._dyn_kernel("step", kind, dyn._body_inertia, False, True, zz, d, c, 0.0)[0]  # noqa: E731
+        J_ref = jax.jacfwd(f)(z)
+        np.testing.assert_allclose(r, f(z), rtol=0, atol=4e-16 * float(np.max(np.abs(r))))
+        np.testing.assert_allclose(J, J_ref, rtol=0, atol=1e-13 * float(np.max(np.abs(J_ref))))

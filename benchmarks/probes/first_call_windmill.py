@@ -4,7 +4,8 @@ bucket as 100, no compilation) and of a new length (2 s, another bucket: the loo
 recompiles).  Compare two
 trees side by side with ``PYTHONPATH=<tree> python ...``.  The persistent compilation cache
 is off unless ``JFVBEAM_CACHE_DIR`` is set: run twice with a new directory for the cached
-first call."""
+first call.  The first call's CPU time (both cores) is printed beside its wall time: on a
+VM whose speed drifts, the steadier of the two."""
 import os, sys, time
 if not os.environ.get("JFVBEAM_CACHE_DIR"):
     os.environ["JFVBEAM_NO_CACHE"] = "1"
@@ -13,8 +14,8 @@ import numpy as np, jfvbeam as jf
 from jfvbeam.examples import windmill as W
 blades = sys.argv[1]
 model, params, ids = W.build_windmill(blades, omega=30.0)
-t = time.perf_counter(); s = jf.simulate(model, params, 1.0, 0.005, save_every=2, newton_options=jf.NewtonOptions(jacobian_reuse=2)); first = time.perf_counter()-t
+t, c = time.perf_counter(), time.process_time(); s = jf.simulate(model, params, 1.0, 0.005, save_every=2, newton_options=jf.NewtonOptions(jacobian_reuse=2)); first, cpu = time.perf_counter()-t, time.process_time()-c
 t = time.perf_counter(); s = jf.simulate(model, params, 1.0, 0.005, save_every=2, newton_options=jf.NewtonOptions(jacobian_reuse=2)); run = time.perf_counter()-t
 t = time.perf_counter(); s1 = jf.simulate(model, params, 1.1, 0.005, save_every=2, newton_options=jf.NewtonOptions(jacobian_reuse=2)); near = time.perf_counter()-t
 t = time.perf_counter(); s2 = jf.simulate(model, params, 2.0, 0.005, save_every=2, newton_options=jf.NewtonOptions(jacobian_reuse=2)); other = time.perf_counter()-t
-print(f"{jf.__file__.split('/jfvbeam/')[0]} {blades}: first call {first:.1f} s, run {run:.2f} s, compile {first-run:.1f} s; 1.1 s run {near:.2f} s; new length first call {other:.1f} s; hub {s.position[-1, model.node(ids['hub'])]}")
+print(f"{jf.__file__.split('/jfvbeam/')[0]} {blades}: first call {first:.1f} s (CPU {cpu:.1f} s), run {run:.2f} s, compile {first-run:.1f} s; 1.1 s run {near:.2f} s; new length first call {other:.1f} s; hub {s.position[-1, model.node(ids['hub'])]}")

@@ -155,16 +155,23 @@ def _kin_data(ctx: _Ctx, st: State, hist, conn):
     return st.x[conn], st.R[conn], hist.v[conn], hist.w[conn]
 
 
-def _node_dyn_term(ctx, conn, fn, data, st, hist, with_aux=False, fused=True):
+def _node_dyn_term(ctx, conn, fn, data, st, hist, with_aux=False, fused=True, jacobian=None):
     """Term over nodes ``conn`` whose kernel ``fn(q, kin, data)`` needs the kinematics;
     ``fn`` a module-level function with every traced input in ``data``, so that the kernel
     is traced once per program (:mod:`jfvbeam.traced`); ``fused``: the kernel's small
-    products as :mod:`jfvbeam.small`'s multiply-adds."""
+    products as :mod:`jfvbeam.small`'s multiply-adds.  ``jacobian(q, kin, rates, data)``
+    (optional, module-level): the kernel's Jacobian in closed form from the kinematics'
+    :class:`~jfvbeam.integrators.Rates`, used in the time step (else ``jax.jacfwd``)."""
 
     def kernel(z, d):
         return _dyn_kernel(ctx.mode, ctx.kind, fn, with_aux, fused, z, d, ctx.c, ctx.t)
 
-    return assembly.Term(assembly.node_dofs(conn), kernel, (data, _kin_data(ctx, st, hist, conn)))
+    def closed_form(z, d):
+        return _dyn_jacobian(ctx.kind, fn, jacobian, fused, z, d, ctx.c, ctx.t)
+
+    use = jacobian is not None and ctx.mode == "step" and not with_aux
+    return assembly.Term(assembly.node_dofs(conn), kernel, (data, _kin_data(ctx, st, hist, conn)),
+                         closed_form if use else None)
 
 
 @traced.once(static_argnames=("mode", "kind", "fn", "with_aux", "fused"))
@@ -175,6 +182,17 @@ def _dyn_kernel(mode, kind, fn, with_aux, fused, z, d, c, t):
         out = fn(q, kin, dd)
     out, aux = out if with_aux else (out, None)
     return out.reshape(-1), aux
+
+
+@traced.once(static_argnames=("kind", "fn", "jacobian", "fused"))
+def _dyn_jacobian(kind, fn, jacobian, fused, z, d, c, t):
+    """``(J, r, None)`` of a step-mode node term with a closed-form ``jacobian``."""
+    dd, kd = d
+    with small.products(fused):
+        q, kin = _local(_Ctx("step", kind, c, t), z.reshape(-1, 6), kd)
+        rates = jax.vmap(lambda qq, hs: integrators.rates(kind, qq, hs, c))(q, kd[2])
+        out, J = fn(q, kin, dd), jacobian(q, kin, rates, dd)
+    return J, out.reshape(-1), None
 
 
 def _joint_terms(ctx: _Ctx, model: Model, params: Params, st: State, hist):
@@ -275,6 +293,11 @@ def _body_inertia(q, kin, d):
     return inertia.body_forces(_absolute(_first(kin), frame), bodies, grav)[None, :]
 
 
+def _body_inertia_jacobian(q, kin, rates, d):
+    bodies, (grav, frame) = d
+    return inertia.body_forces_jacobian(_first(kin), _first(rates), bodies, grav)
+
+
 def _consistent_inertia(q, kin, d):
     offset, vm, (grav, frame) = d
     return inertia.consistent_forces(_absolute(kin, frame), offset, vm, grav)
@@ -307,7 +330,7 @@ def inertia_terms(ctx, model: Model, params: Params, st: State, hist, nodes, bod
     terms = []
     if len(nodes):
         terms.append(_node_dyn_term(ctx, nodes[:, None], _body_inertia, (bodies, _each(len(nodes), grav, params.frame)),
-                                    st, hist))
+                                    st, hist, jacobian=_body_inertia_jacobian if params.frame is None else None))
     if model.beam_inertia == "consistent":
         terms.append(_node_dyn_term(ctx, model.beam_nodes, _consistent_inertia,
                                     (params.beams.offset, vm, _each(model.n_beams, grav, params.frame)), st, hist,

@@ -67,6 +67,26 @@ def body_forces(kin, body: RigidBody, grav):
     return jnp.concatenate([F, M])
 
 
+def body_forces_jacobian(kin, rates, body: RigidBody, grav):
+    """``d body_forces / d(u, g)`` (6, 6) of one node, in closed form, from its kinematics
+    and their :class:`~jfvbeam.integrators.Rates` (``da/du``, ``dw/dg``, ``dwd/dg``,
+    ``dtheta/dg = G``): ``S_g = R S`` and ``J_g = R J R^T`` turn with the node."""
+    sk, mm, mv = small.skew, small.mm, small.mv
+    Sg = mv(kin.R, body.S)
+    Jg = mm(mm(kin.R, body.J), jnp.swapaxes(kin.R, -1, -2))
+    m, w, wd, a = body.mass, kin.w, kin.wd, kin.a
+    Sx, wx, G, W, Wd = sk(Sg), sk(w), rates.G, rates.w_g, rates.wd_g
+    SG = mm(Sx, G)  # d S_g = -S_g x dtheta = -[S_g]x G dg
+    F_u = -m * rates.a_u * jnp.eye(3)
+    F_g = (mm(Sx, Wd) + mm(sk(wd), SG) + mm(sk(small.cross(w, Sg)), W) + mm(mm(wx, Sx), W)
+           + mm(wx, mm(wx, SG)))
+    Jw, Jwd = mv(Jg, w), mv(Jg, wd)
+    M_u = -rates.a_u * Sx
+    M_g = (-mm(sk(a), SG) - mm(Jg, Wd) - mm(mm(Jg, sk(wd)) - sk(Jwd), G) + mm(sk(Jw), W)
+           - mm(wx, mm(mm(Jg, wx) - sk(Jw), G)) - mm(wx, mm(Jg, W)) + mm(sk(grav), SG))
+    return jnp.concatenate([jnp.concatenate([F_u, F_g], 1), jnp.concatenate([M_u, M_g], 1)], 0)
+
+
 @_scope
 def body_kinetic_energy(kin, body: RigidBody):
     Sg = kin.R @ body.S
