@@ -7,8 +7,8 @@ lowered programs) off, or ``JFVBEAM_CACHE_DIR`` to move it (default
 
 Set ``JFVBEAM_FAST_COMPILE=1`` (in the environment, before the first JAX computation of
 the process) to compile with XLA's backend optimisation level 0 and without the CPU
-fusion emitters process-wide: on the 2-core development machine the windmill's first call
-takes 11 s instead of 16 s and its steps run 2 times slower.  Worth it for exploration and
+fusion emitters process-wide: on the 2-core development machine the windmill's cold first
+call takes 5.3-5.8 s instead of 7.8-9.4 s and its steps run 2-2.5 times slower.  Worth it for exploration and
 tests (short runs, many models), not for long simulations or benchmarks.  The test suite
 turns it on.
 
