@@ -114,6 +114,7 @@ nav:
       - jfvbeam.implicit: api/implicit.md
       - jfvbeam.banded: api/banded.md
       - jfvbeam.programs: api/programs.md
+      - jfvbeam.traced: api/traced.md
       - jfvbeam.rotations: api/rotations.md
       - jfvbeam.timefunctions: api/timefunctions.md
       - examples.windmill: api/examples.windmill.md

@@ -7,12 +7,12 @@ tracing costs ~0.1 ms per ``jax.numpy`` operation and the kernels have hundreds,
 kernel decorated with :func:`once` is a ``jax.jit`` function: JAX traces it at the first
 call of a shape, reuses that trace at the next calls (also under ``vmap`` and ``jvp``), and
 lowers it once per program, which XLA then inlines (the compiled code is unchanged).  The
-windmill's time loop traces and lowers in 0.8x the time (``benchmarks/README.md``, "the
-windmill's first call").
+windmill's time loop traces and lowers in 0.65x the time (``benchmarks/README.md``,
+"Kernels traced once").
 
-The switches that change what a kernel traces (:data:`jfvbeam.small.FUSED`,
-:data:`~jfvbeam.small.REDUCE`, :data:`jfvbeam.elements.beam3_batched.REDUCE_BELOW`) are
-part of the key, so a side-by-side experiment that flips one traces anew.
+The switches that change what a kernel traces (``jfvbeam.small.FUSED`` and ``REDUCE``,
+``jfvbeam.elements.beam3_batched.REDUCE_BELOW``) are part of the key, so a side-by-side
+experiment that flips one traces anew.
 """
 
 from __future__ import annotations
