@@ -18,7 +18,6 @@ import jax.numpy as jnp
 import numpy as np
 
 from .. import assembly, programs
-from ..elements import beam3, inertia
 from ..model import Model, Params
 from ..state import State, initial_state
 from . import dynamic as dyn

@@ -25,9 +25,7 @@ from __future__ import annotations
 
 from typing import NamedTuple
 
-import jax
 import jax.numpy as jnp
-import numpy as np
 
 from .. import small
 from ..rotations import skew
