@@ -250,11 +250,12 @@ def _step_jacobian(kind: JointKind, z, data, t):
     xa, Pa, Fa, xb, Pb, Fb = _configuration(kind, q, data, t)
     phi, B = _equations(kind, Pa, Fa, Pb, Fb), _rows(kind, xa, Pa, Fa, xb, Pb, Fb)
     Gs = [small.G(q[6 * i + 3: 6 * i + 6]) for i in range(nn)]
-    BT = jnp.concatenate([blk for i in range(nn) for blk in (B[:, 6 * i: 6 * i + 3],
-                                                            small.mm(B[:, 6 * i + 3: 6 * i + 6], Gs[i]))], 1)
-    Ks = _stiffness(kind, xa, Pa, Fa, xb, Pb, Fb, lam)
-    K = jnp.concatenate([blk for i in range(nn) for blk in (Ks[:, 6 * i: 6 * i + 3],
-                                                           small.mm(Ks[:, 6 * i + 3: 6 * i + 6], Gs[i]))], 1)
+
+    def times_T(A):  # A T: each node's rotation columns times G(g)
+        return jnp.concatenate([blk for i in range(nn) for blk in (A[:, 6 * i: 6 * i + 3],
+                                                                  small.mm(A[:, 6 * i + 3: 6 * i + 6], Gs[i]))], 1)
+
+    BT, K = times_T(B), times_T(_stiffness(kind, xa, Pa, Fa, xb, Pb, Fb, lam))
     ne = phi.shape[0]
     J = jnp.concatenate([jnp.concatenate([K, B.T], 1), jnp.concatenate([BT, jnp.zeros((ne, ne))], 1)], 0)
     return J, jnp.concatenate([small.mtv(B, lam), phi])
