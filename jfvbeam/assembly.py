@@ -22,7 +22,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from . import banded
+from . import banded, gather
 from .elements import beam3, beam3_batched, loads
 from .model import LoadParams, Model, Params
 from .state import State
@@ -137,26 +137,50 @@ def distributed_weights(model: Model, params: Params):
 def dead_load_vector(model: Model, lp: LoadParams, n_unknowns=None):
     """Dead nodal loads as a flat residual contribution (n_unknowns,)."""
     n = 6 * model.n_nodes if n_unknowns is None else n_unknowns
-    r = jnp.zeros(n)
-    if len(model.dead_nodes):
-        r = r.at[node_dofs(model.dead_nodes[:, None])].add(lp.dead)
-    return r
+    if not len(model.dead_nodes):
+        return jnp.zeros(n)
+    return gather.add_at(n, node_dofs(model.dead_nodes[:, None]), lp.dead)
 
 
 def residual(terms, z, batched_from: int | None = None):
     """Assembled residual (like ``z``) of ``terms`` and the list of their aux outputs.
     Terms of at least ``batched_from`` elements (default: none) with an element-last
     kernel take it, its Jacobian left unused (XLA drops it)."""
-    r = jnp.zeros_like(z)
-    auxs = []
+    outs, auxs = [], []
     for t in terms:
         if batched_from is not None and takes_batched_path(t, batched_from):
             out, _, aux = _batched_jacobian(t, z, jacobian=False)
         else:
             out, aux = jax.vmap(t.kernel)(z[t.idx], t.data)
-        r = r.at[t.idx.reshape(-1)].add(out.reshape(-1))
+        outs.append(out)
         auxs.append(aux)
-    return r, auxs
+    return _sum_terms(terms, outs, z.shape[0]), auxs
+
+
+def _sum_terms(terms, outs, n):
+    """The assembled residual (n,) of the terms' element residuals ``outs`` (E, k)."""
+    if not terms:
+        return jnp.zeros(n)
+    return gather.add_at(n, np.concatenate([t.idx.reshape(-1) for t in terms]),
+                         jnp.concatenate([o.reshape(-1) for o in outs]))
+
+
+def _dense(n, blocks):
+    """The dense Jacobian (n, n) of :class:`ElementJacobians` ``blocks``: each entry's
+    contributions summed in the order of the blocks (as scatters would add them), then
+    placed."""
+    flat = []
+    for b in blocks:
+        k = b.idx.shape[1]
+        pos = np.arange(b.values.shape[0]) if b.pos is None else b.pos
+        rows = np.where(pos >= 0, np.repeat(b.idx, k, axis=1).reshape(-1)[pos], n)
+        cols = np.where(pos >= 0, np.tile(b.idx, (1, k)).reshape(-1)[pos], n)
+        flat.append(np.where((rows < n) & (cols < n), rows * n + cols, n * n))
+    flat = np.concatenate(flat)
+    entries, slot = np.unique(flat, return_inverse=True)  # the nonzero pattern (and the drop)
+    values = gather.add_at(entries.size, slot, jnp.concatenate([b.values for b in blocks]))
+    keep = entries < n * n
+    return gather.put(n * n, entries[keep], values[np.flatnonzero(keep)]).reshape(n, n)
 
 
 class ElementJacobians(NamedTuple):
@@ -210,9 +234,7 @@ def residual_and_jacobian(terms, z, plan=None, batched_from: int = BATCHED_MIN_E
     size, size) of its free-free part.  Terms of at least ``batched_from`` elements with an
     element-last kernel take it."""
     n = z.shape[0]
-    r = jnp.zeros(n)
-    J = jnp.zeros((n, n)) if plan is None else None
-    auxs, blocks = [], []
+    outs, auxs, blocks = [], [], []
     for t in terms:
 
         def f(zl, d, kernel=t.kernel):
@@ -227,16 +249,10 @@ def residual_and_jacobian(terms, z, plan=None, batched_from: int = BATCHED_MIN_E
             else:
                 Je, (out, aux) = jax.vmap(jax.jacfwd(f, has_aux=True))(z[t.idx], t.data)
             Je = ElementJacobians(t.idx, Je.reshape(-1), None)
-        r = r.at[t.idx.reshape(-1)].add(out.reshape(-1))
-        if plan is None:
-            pos = np.arange(Je.values.shape[0]) if Je.pos is None else Je.pos
-            k = t.idx.shape[1]
-            rows = np.where(pos >= 0, np.repeat(t.idx, k, axis=1).reshape(-1)[pos], n)
-            cols = np.where(pos >= 0, np.tile(t.idx, (1, k)).reshape(-1)[pos], n)
-            J = J.at[rows, cols].add(Je.values, mode="drop")
-        else:
-            blocks.append(Je)
+        outs.append(out)
+        blocks.append(Je)
         auxs.append(aux)
+    r = _sum_terms(terms, outs, n)
     if plan is not None:
-        J = banded.assemble(plan, blocks)
-    return r, J, auxs
+        return r, banded.assemble(plan, blocks), auxs
+    return r, _dense(n, blocks) if blocks else jnp.zeros((n, n)), auxs

@@ -39,7 +39,7 @@ import numpy as np
 import scipy.sparse as sp
 from scipy.sparse.csgraph import breadth_first_order, connected_components
 
-from . import dense
+from . import dense, gather
 
 __all__ = ["BandedPlan", "Bordered", "plan", "choose", "assemble", "factor", "solve", "solve_free"]
 
@@ -304,7 +304,8 @@ def choose(model, linear_solver="auto", reused=False):
 
 def identity(p: BandedPlan):
     """The identity in the plan's layout (a placeholder factorisation's input)."""
-    bands = jnp.zeros((p.n_levels, 3, p.size, p.size)).at[:, 1].set(jnp.eye(p.size))
+    z = jnp.zeros((p.n_levels, 1, p.size, p.size))
+    bands = jnp.concatenate([z, z + jnp.eye(p.size), z], 1)
     if not p.n_border:
         return bands
     b = p.n_border
@@ -355,17 +356,19 @@ def assemble(p: BandedPlan, blocks):
     :class:`~jfvbeam.assembly.ElementJacobians`); unknowns not free are dropped."""
     nl, s, b = p.n_levels, p.size, p.n_border
     o_col, o_row, o_corner, total = _offsets(p)
-    flat = jnp.zeros(total)
+    where = []
     for blk in blocks:
         check_pattern(p, blk.idx)
         sl = p.slot[np.asarray(blk.idx)]  # (E, k)
         f = _positions(p, sl[:, :, None], sl[:, None, :]).reshape(-1)
         if blk.pos is not None:
             f = np.where(blk.pos >= 0, f[blk.pos], total)
-        flat = flat.at[f].add(blk.values, mode="drop")
+        where.append(f)
+    flat = (gather.add_at(total, np.concatenate(where), jnp.concatenate([blk.values for blk in blocks])) if blocks
+            else jnp.zeros(total))
     bands = flat[:o_col].reshape(nl, 3, s, s)
     eye = jnp.asarray(p.pad, bands.dtype)[:, :, None] * jnp.eye(s)
-    bands = bands.at[:, 1].add(eye)
+    bands = jnp.concatenate([bands[:, :1], (bands[:, 1] + eye)[:, None], bands[:, 2:]], 1)
     if not b:
         return bands
     return Bordered(bands, flat[o_col:o_row].reshape(nl, s, b), flat[o_row:o_corner].reshape(nl, b, s),
@@ -505,7 +508,7 @@ def solve_free(p: BandedPlan, f, b):
 
 def pack(p: BandedPlan, v):
     """Slot vector (levels * size + border,) of the free-unknown vector ``v`` (n_free,)."""
-    return jnp.zeros(p.n_levels * p.size + p.n_border, v.dtype).at[jnp.asarray(p.free_slots)].set(v, unique_indices=True)
+    return gather.put(p.n_levels * p.size + p.n_border, p.free_slots, v)
 
 
 def unpack(p: BandedPlan, x):

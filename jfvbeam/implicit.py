@@ -19,7 +19,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from . import banded
+from . import banded, gather
 from .newton import solve_equilibrated
 
 __all__ = ["implicit_root"]
@@ -60,7 +60,7 @@ def implicit_root(residual: Callable, jacobian: Callable, solver: Callable, free
             dzf = solve_equilibrated(J[jnp.ix_(free, free)], -dr[free])
         else:
             dzf = banded.solve_free(plan, banded.factor(J), -dr[free])
-        dz = jnp.zeros_like(z).at[free].set(dzf, unique_indices=True)
+        dz = gather.put(z.shape[0], free, dzf)
         return (z, info), (dz, jax.tree_util.tree_map(_zero_tangent, info))
 
     return root

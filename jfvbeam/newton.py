@@ -27,7 +27,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from . import banded, dense
+from . import banded, dense, gather
 from .errors import Status
 
 
@@ -146,10 +146,10 @@ def newton(rj, q0, free: np.ndarray, wr, wq, opts: NewtonOptions, r_only=None, p
             return factor_plain(J), node_frames
 
         def turn(Q, b, transpose):  # T b or T^T b on the free unknowns
-            full = jnp.zeros(shape_flat).at[free].set(b)
+            full = gather.put(shape_flat, free, b)
             v = full[: 6 * n_nodes].reshape(n_nodes, 2, 3)
             v = jnp.einsum("nji,nkj->nki" if transpose else "nij,nkj->nki", Q, v)
-            return full.at[: 6 * n_nodes].set(v.reshape(-1))[free]
+            return jnp.concatenate([v.reshape(-1), full[6 * n_nodes:]])[free]
 
         def solve(fac, b):
             inner, frames = fac
@@ -203,7 +203,7 @@ def newton(rj, q0, free: np.ndarray, wr, wq, opts: NewtonOptions, r_only=None, p
             theta_prev = jnp.where(known & ~(judged & (theta > 1)), theta, -1.0)  # -1: none
         else:
             conv = finite & (res_ok | (un <= opts.xtol))
-        q_new = q.reshape(-1).at[free].add(jnp.where(finite, dq, 0.0)).reshape(shape)
+        q_new = (q.reshape(-1) + gather.put(shape_flat, free, jnp.where(finite, dq, 0.0))).reshape(shape)
         status = jnp.where(finite, Status.SUCCESS, Status.NONFINITE).astype(jnp.int32)
         return (q_new, it + 1, conv | ~finite, status, rn, um if reuse > 1 else un, fac, age, stale, theta_max,
                 n_jac + refresh.astype(jnp.int32), theta_prev)

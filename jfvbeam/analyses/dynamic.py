@@ -25,7 +25,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from .. import _config, assembly, banded, integrators, programs, small, timefunctions, traced
+from .. import _config, assembly, banded, gather, integrators, programs, small, timefunctions, traced
 from ..elements import aero, beam3, inertia, joints, loads
 from ..errors import SolverError, Status
 from ..implicit import implicit_root, least_squares
@@ -75,19 +75,19 @@ def node_bodies(model: Model, params: Params):
     """RigidBody arrays over :func:`inertia_nodes` (user bodies + lumped beam inertia)."""
     nodes = inertia_nodes(model)
     N = model.n_nodes
-    mass, S, J = jnp.zeros(N), jnp.zeros((N, 3)), jnp.zeros((N, 3, 3))
+    at, parts = [], []  # the user's bodies, then the beams' lumped inertia
     if len(model.body_nodes):
-        b = params.bodies
-        mass = mass.at[model.body_nodes].add(b.mass)
-        S = S.at[model.body_nodes].add(b.S)
-        J = J.at[model.body_nodes].add(b.J)
+        at.append(np.asarray(model.body_nodes).reshape(-1))
+        parts.append(params.bodies)
     if model.beam_inertia == "lumped":
         lb = jax.vmap(inertia.lumped_bodies)(volume_masses(params, model))
-        c = model.beam_nodes
-        mass = mass.at[c].add(lb.mass)
-        S = S.at[c].add(lb.S)
-        J = J.at[c].add(lb.J)
-    return nodes, inertia.RigidBody(mass[nodes], S[nodes], J[nodes])
+        at.append(np.asarray(model.beam_nodes).reshape(-1))
+        parts.append(jax.tree.map(lambda a: a.reshape((-1,) + a.shape[2:]), lb))
+    if not at:
+        return nodes, inertia.RigidBody(jnp.zeros(len(nodes)), jnp.zeros((len(nodes), 3)), jnp.zeros((len(nodes), 3, 3)))
+    at = np.concatenate(at)
+    total = [gather.add_at(N, at, jnp.concatenate([getattr(b, f) for b in parts])) for f in ("mass", "S", "J")]
+    return nodes, inertia.RigidBody(*(a[nodes] for a in total))
 
 
 class Derived(NamedTuple):
@@ -249,7 +249,7 @@ def _joint_accel_parts(kind, z, data, t0):
     phidd0 = jax.jvp(d1, (jnp.zeros(()),), (jnp.ones(()),))[1]
     r = jnp.concatenate([B.T @ lam, B @ acc + phidd0])
     k = r.shape[0]
-    J = jnp.zeros((k, k)).at[: 6 * nn, 6 * nn :].set(B.T).at[6 * nn :, : 6 * nn].set(B)
+    J = jnp.block([[jnp.zeros((6 * nn, 6 * nn)), B.T], [B, jnp.zeros((k - 6 * nn, k - 6 * nn))]])
     return J, r
 
 
@@ -538,7 +538,7 @@ def _build_run(model: Model, kind: str, opts: NewtonOptions, save_every: int, n_
         rj, r_only = rj_of(*equations(*theta))
         F = jnp.maximum(force_scale_dyn(bundle, t), 1e-12)
         wr, wq = dof_weights(N, F, L, nm)
-        wm = wq.at[6 * N:].set(1.0 / F)  # multipliers (N, N m) in the reused-factor error
+        wm = jnp.concatenate([wq[:6 * N], jnp.full(nm, 1.0 / F)])  # multipliers (N, N m) in the reused-factor error
         frames = st.R if start is not None and ROTATE_KEPT_FACTORS else None
         res = newton(rj, z0, free, wr, wq, opts, r_only, plan, start, wm, frames)
         return res.q, (res.status, res.iterations, res.residual_norm, res.factorization, res.jacobians)
@@ -570,7 +570,7 @@ def _build_run(model: Model, kind: str, opts: NewtonOptions, save_every: int, n_
             z0 = jnp.concatenate([jnp.concatenate([hh * hs.v + 0.5 * hh * hh * hs.a,
                                                    hh * hs.w + 0.5 * hh * hh * hs.wd], -1).reshape(-1),
                                   cr.z[6 * N:]])
-            z0 = jnp.zeros(nz).at[free].set(z0[free])
+            z0 = gather.put(nz, free, z0[free])
             start, cv = None, None
             if cr.jac is not None:  # the last step's factors serve while the coefficients match
                 fac, age, valid, c_old = cr.jac

@@ -1,0 +1,53 @@
+"""jfvbeam.gather's sums and placements at static indices against JAX's scatters, bit for
+bit (the same contributions added in the same order), with repeated and dropped indices
+and trailing axes."""
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+from jfvbeam import gather
+
+
+@pytest.mark.parametrize("rest", [(), (3,), (3, 3)])
+def test_add_at_and_put_match_scatters(rest):
+    rng = np.random.default_rng(len(rest))
+    for trial in range(20):
+        n, m = int(rng.integers(1, 30)), int(rng.integers(0, 60))
+        idx = rng.integers(0, n + 1, size=m)  # n: dropped
+        v = jnp.asarray(rng.standard_normal((m,) + rest) * 10.0 ** rng.integers(-8, 8, size=(m,) + rest))
+        ref = jnp.zeros((n,) + rest).at[idx].add(v, mode="drop")
+        got = jax.jit(lambda v: gather.add_at(n, idx, v))(v)
+        assert got.shape == ref.shape
+        np.testing.assert_array_equal(got, ref)
+        u = rng.permutation(n)[: int(rng.integers(0, n + 1))]
+        w = jnp.asarray(rng.standard_normal((u.size,) + rest))
+        base = jnp.asarray(rng.standard_normal((n,) + rest))
+        np.testing.assert_array_equal(gather.put(n, u, w), jnp.zeros((n,) + rest).at[u].set(w))
+        np.testing.assert_array_equal(gather.put(n, u, w, base), base.at[u].set(w))
+
+
+def test_add_at_two_dimensional_indices():
+    rng = np.random.default_rng(7)
+    idx = rng.integers(0, 9, size=(5, 4))
+    v = jnp.asarray(rng.standard_normal((5, 4, 2)))
+    np.testing.assert_array_equal(gather.add_at(9, idx, v), jnp.zeros((9, 2)).at[idx].add(v))
+
+
+def test_no_scatter_in_a_time_step():
+    """The windmill's stepping loop assembles without scatters (each would be a while loop)."""
+    from jfvbeam.analyses import dynamic as D
+    from jfvbeam.examples import windmill as W
+    from jfvbeam.state import initial_state
+    import jfvbeam as jf
+
+    model, params, _ = W.build_windmill("rigid", omega=30.0)
+    n_steps, n_out = D._check_run("ms", 0.005, 0.6, 0.01, 1)
+    opts = jf.NewtonOptions(rtol=1e-8, xtol=1e-8, max_iter=25, jacobian_reuse=30, keep_across_steps=True)
+    kept = D.kept_factorization(model, opts)
+    st0, h = initial_state(params), np.float64(0.005)
+    carry = jax.eval_shape(lambda p, s, hh: D._initial_carry(model, "ms", p, s, hh, kept), params, st0, h)
+    go = D._runner(model, "ms", opts, 1, n_out, n_steps, 6, False, False)
+    text = str(jax.make_jaxpr(go.resume)(params, carry, h, np.float64(0.6), np.int32(0), np.float64(np.inf),
+                                         np.int32(n_steps)))
+    assert "scatter" not in text
