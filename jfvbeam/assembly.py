@@ -142,8 +142,9 @@ def dead_load_vector(model: Model, lp: LoadParams, n_unknowns=None):
     return gather.add_at(n, node_dofs(model.dead_nodes[:, None]), lp.dead)
 
 
-def residual(terms, z, batched_from: int | None = None):
-    """Assembled residual (like ``z``) of ``terms`` and the list of their aux outputs.
+def residual(terms, z, batched_from: int | None = None, with_outs: bool = False):
+    """Assembled residual (like ``z``) of ``terms`` and the list of their aux outputs
+    (and, ``with_outs``, of their element residuals (E, k)).
     Terms of at least ``batched_from`` elements (default: none) with an element-last
     kernel take it, its Jacobian left unused (XLA drops it)."""
     outs, auxs = [], []
@@ -154,7 +155,8 @@ def residual(terms, z, batched_from: int | None = None):
             out, aux = jax.vmap(t.kernel)(z[t.idx], t.data)
         outs.append(out)
         auxs.append(aux)
-    return _sum_terms(terms, outs, z.shape[0]), auxs
+    r = _sum_terms(terms, outs, z.shape[0])
+    return (r, auxs, outs) if with_outs else (r, auxs)
 
 
 def _sum_terms(terms, outs, n):
@@ -228,8 +230,9 @@ def _batched_jacobian(t: Term, z, jacobian=True):
     return r_full, ElementJacobians(t.idx, J.reshape(-1), pos.reshape(-1)), aux
 
 
-def residual_and_jacobian(terms, z, plan=None, batched_from: int = BATCHED_MIN_ELEMENTS):
-    """Residual (n,), Jacobian and aux outputs of ``terms`` at ``z`` (n,).  The Jacobian is
+def residual_and_jacobian(terms, z, plan=None, batched_from: int = BATCHED_MIN_ELEMENTS, with_outs: bool = False):
+    """Residual (n,), Jacobian and aux outputs (and, ``with_outs``, the element residuals)
+    of ``terms`` at ``z`` (n,).  The Jacobian is
     dense (n, n), or with a :class:`~jfvbeam.banded.BandedPlan` the bands (levels, 3,
     size, size) of its free-free part.  Terms of at least ``batched_from`` elements with an
     element-last kernel take it."""
@@ -254,5 +257,7 @@ def residual_and_jacobian(terms, z, plan=None, batched_from: int = BATCHED_MIN_E
         auxs.append(aux)
     r = _sum_terms(terms, outs, n)
     if plan is not None:
-        return r, banded.assemble(plan, blocks), auxs
-    return r, _dense(n, blocks) if blocks else jnp.zeros((n, n)), auxs
+        J = banded.assemble(plan, blocks)
+    else:
+        J = _dense(n, blocks) if blocks else jnp.zeros((n, n))
+    return (r, J, auxs, outs) if with_outs else (r, J, auxs)

@@ -60,6 +60,7 @@ class NewtonResult(NamedTuple):
     update_norm: jnp.ndarray
     factorization: object = None  # (factors, age, fit for the next call): only with a ``start``
     jacobians: jnp.ndarray = None  # Jacobians evaluated (and factorised)
+    report: object = None  # with ``report``: what the evaluations report, at ``q``
 
 
 def placeholder_factorization(n_free: int, plan=None, node_frames=None):
@@ -99,7 +100,7 @@ def solve_equilibrated(A, b):
 
 
 def newton(rj, q0, free: np.ndarray, wr, wq, opts: NewtonOptions, r_only=None, plan=None, start=None, wm=None,
-           node_frames=None):
+           node_frames=None, report=False):
     """Solve ``r(q) = 0`` on the ``free`` unknowns. ``rj(q) -> (r, J)`` (flat or (N, 6) ``q``);
     ``J`` dense (n, n), or the bands of a :class:`~jfvbeam.banded.BandedPlan` ``plan``.
     ``start = (factors, age, valid)``: a factorisation from an earlier solve (of the
@@ -115,7 +116,14 @@ def newton(rj, q0, free: np.ndarray, wr, wq, opts: NewtonOptions, r_only=None, p
     frames)``), and a reused factorisation is applied co-rotated: with ``Q_i`` each node's
     rotation since, ``J ~ T J_0 T^T``, ``T = diag(Q_i, Q_i)`` (multipliers unrotated), so the
     update is ``T J_0^-1 T^T (-r)``.  Stiffness, inertia and gyroscopic terms written in the
-    global frame turn with their nodes: a spinning rotor keeps its factors."""
+    global frame turn with their nodes: a spinning rotor keeps its factors.
+
+    ``report``: ``rj`` returns ``(r, J, rep)`` and ``r_only`` ``(r, rep)``, ``rep`` a pytree
+    of the same structure (e.g. section forces); :attr:`NewtonResult.report` is the one of
+    the returned ``q``.  An iteration that converges by its update (so ``q`` moved after its
+    last evaluation) is followed by one residual-only evaluation at the new ``q``, which
+    changes nothing else (iterations, norms, factors): the caller needs no evaluation of
+    its own after the solve."""
     shape = q0.shape
     wm = wq[free] if wm is None else wm[free]
     wr, wq = wr[free], wq[free]
@@ -156,22 +164,27 @@ def newton(rj, q0, free: np.ndarray, wr, wq, opts: NewtonOptions, r_only=None, p
             Q = jnp.einsum("nij,nkj->nik", node_frames, frames)  # rotation since the factorisation
             return turn(Q, solve_plain(inner, turn(Q, b, True)), False)
 
+    staged = reuse > 1 or report  # a Jacobian branch and a residual-only one
+
     def cond(c):
-        return jnp.logical_not(c[2]) & (c[1] < opts.max_iter)
+        return (jnp.logical_not(c[2]) & (c[1] < opts.max_iter)) | c[12]
 
     def body(c):
-        q, it, done, status, rn_prev, um_prev, fac, age, stale, theta_max, n_jac, theta_prev = c
+        q, it, done, status, rn_prev, um_prev, fac, age, stale, theta_max, n_jac, theta_prev, final, rep = c
+        c_in = c
         refresh = jnp.bool_(True)
-        if reuse > 1:
+        if staged:
             def fresh(q):
-                r, J = rj(q)
-                return r, factor(J)
+                r, J, *rep = rj(q)
+                return r, factor(J), *rep
 
             def old(q):
-                return r_only(q), fac
+                r, *rep = r_only(q) if report else (r_only(q),)
+                return r, fac, *rep
 
-            refresh = stale | (age >= reuse)
-            r, fac = jax.lax.cond(refresh, fresh, old, q)
+            refresh = ((stale | (age >= reuse)) if reuse > 1 else refresh) & ~final
+            r, fac, *rep = jax.lax.cond(refresh, fresh, old, q)
+            rep = rep[0] if report else ()
             age = jnp.where(refresh, 1, age + 1)
         else:
             r, J = rj(q)
@@ -205,17 +218,29 @@ def newton(rj, q0, free: np.ndarray, wr, wq, opts: NewtonOptions, r_only=None, p
             conv = finite & (res_ok | (un <= opts.xtol))
         q_new = (q.reshape(-1) + gather.put(shape_flat, free, jnp.where(finite, dq, 0.0))).reshape(shape)
         status = jnp.where(finite, Status.SUCCESS, Status.NONFINITE).astype(jnp.int32)
-        return (q_new, it + 1, conv | ~finite, status, rn, um if reuse > 1 else un, fac, age, stale, theta_max,
-                n_jac + refresh.astype(jnp.int32), theta_prev)
+        out = (q_new, it + 1, conv | ~finite, status, rn, um if reuse > 1 else un, fac, age, stale, theta_max,
+               n_jac + refresh.astype(jnp.int32), theta_prev)
+        if not report:
+            return out + (final, rep)
+        # converged by the update: evaluate once more at q_new (the next, final, iteration
+        # keeps everything but the report: the factors are not refreshed in it)
+        moved = conv & finite & ~res_ok & ~final
+        out = jax.tree_util.tree_map(lambda a, b: jnp.where(final, a, b), c_in[:6] + c_in[7:12],
+                                     out[:6] + out[7:])
+        out = out[:6] + (fac,) + out[6:]
+        return out[:2] + ((out[2] & ~moved) | final,) + out[3:] + (moved, rep)
 
     if start is None:
         fac0, age0, valid0 = placeholder_factorization(n, plan, node_frames), 0, False
     else:
         fac0, age0, valid0 = start
+    rep0 = jax.tree_util.tree_map(lambda a: jnp.zeros(a.shape, a.dtype), jax.eval_shape(r_only, q0)[1]) if report else ()
     init = (q0, jnp.int32(0), jnp.bool_(False), jnp.int32(Status.SUCCESS), jnp.inf, jnp.inf, fac0,
-            jnp.asarray(age0, jnp.int32), ~jnp.asarray(valid0), jnp.zeros(()), jnp.int32(0), -1.0)
-    q, it, done, status, rn, un, fac, age, _, theta_max, n_jac, _ = jax.lax.while_loop(cond, body, init)
+            jnp.asarray(age0, jnp.int32), ~jnp.asarray(valid0), jnp.zeros(()), jnp.int32(0), -1.0, jnp.bool_(False),
+            rep0)
+    q, it, done, status, rn, un, fac, age, _, theta_max, n_jac, _, _, rep = jax.lax.while_loop(cond, body, init)
     status = jnp.where(done, status, Status.MAX_ITERATIONS).astype(jnp.int32)
     # the factors serve the next call while their contraction stayed fast
     keep = (status == Status.SUCCESS) & (theta_max <= KEEP_CONTRACTION)
-    return NewtonResult(q, it, status, rn, un, None if start is None else (fac, age, keep), n_jac)
+    return NewtonResult(q, it, status, rn, un, None if start is None else (fac, age, keep), n_jac,
+                        rep if report else None)

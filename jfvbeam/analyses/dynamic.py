@@ -8,7 +8,11 @@ loop is a ``lax.scan`` over output intervals of ``save_every`` steps; each step 
 ``lax.while_loop`` that halves the step after a Newton failure (variable-step
 coefficients for the two-step method) and gives up with a status after ``max_cuts``
 halvings.  Nothing is recompiled when parameters, the time step, ``rho_inf`` or load and
-drive histories change (only their *kinds* and the model topology are static).
+drive histories change (only their *kinds* and the model topology are static).  A
+converged step's section forces, joint reactions and constraint violation are those of
+Newton's last evaluation, at the converged unknowns (:func:`jfvbeam.newton.newton`'s
+``report``), so the step evaluates its elements nowhere else; the differentiable loop
+re-evaluates them after the solve, where they carry the solution's derivatives.
 
 Initial conditions: positions, orientations, velocities and angular velocities come from
 the model; accelerations and multipliers are made consistent with them by solving the
@@ -498,31 +502,42 @@ def _build_run(model: Model, kind: str, opts: NewtonOptions, save_every: int, n_
 
     plan = _plan(model, opts)
 
-    def rj_of(terms, dead):
-        def rj(z):
-            r, J, _ = assembly.residual_and_jacobian(terms, z, plan, STEP_BATCHED_MIN_ELEMENTS)
-            return r + dead, J
+    nj = len(model.joint_groups)
 
-        def r_only(z):
-            return assembly.residual(terms, z, STEP_BATCHED_MIN_ELEMENTS)[0] + dead
-
-        return rj, r_only
-
-    def post(params, st, hist, c, t, z):
-        """Kinematics, section report, joint reactions and violation of converged ``z``."""
-        terms, _ = equations(params, st, hist, c, t)
-        _, auxs = assembly.residual(terms[:1], z, STEP_BATCHED_MIN_ELEMENTS) if model.n_beams else (None, [None])
-        q = z[: 6 * N].reshape(N, 6)
-        kin = jax.vmap(lambda qq, xr, Rr, h: integrators.kinematics(kind, qq, xr, Rr, h, c))(q, st.x, st.R, hist)
-        sec = auxs[0]
+    def report(auxs, outs):
+        """Section report, joint reactions and violation, from the evaluation of the terms
+        (the beams' first, the joints' last)."""
         reac, viol = [], [jnp.zeros(())]
-        nj = len(model.joint_groups)
-        for (jk, _, _), tm in zip(model.joint_groups, terms[len(terms) - nj:] if nj else []):
-            out, _ = jax.vmap(tm.kernel)(z[tm.idx], tm.data)
+        for (jk, _, _), out in zip(model.joint_groups, outs[len(outs) - nj:] if nj else []):
             reac.append(out[:, :6])
             viol.append(jnp.max(jnp.abs(out[:, 6 * jk.n_nodes:])))
         reac = jnp.concatenate(reac, 0) if reac else jnp.zeros((0, 6))
-        return q, kin, sec, reac, jnp.max(jnp.stack(viol))
+        return auxs[0] if model.n_beams else None, reac, jnp.max(jnp.stack(viol))
+
+    def rj_of(terms, dead, with_report=False):
+        def rj(z):
+            r, J, auxs, outs = assembly.residual_and_jacobian(terms, z, plan, STEP_BATCHED_MIN_ELEMENTS, with_outs=True)
+            return (r + dead, J, report(auxs, outs)) if with_report else (r + dead, J)
+
+        def r_only(z):
+            r, auxs, outs = assembly.residual(terms, z, STEP_BATCHED_MIN_ELEMENTS, with_outs=True)
+            return (r + dead, report(auxs, outs)) if with_report else r + dead
+
+        return rj, r_only
+
+    def configuration(st, hist, c, z):
+        q = z[: 6 * N].reshape(N, 6)
+        return q, jax.vmap(lambda qq, xr, Rr, h: integrators.kinematics(kind, qq, xr, Rr, h, c))(q, st.x, st.R, hist)
+
+    def post(params, st, hist, c, t, z):
+        """Kinematics, section report, joint reactions and violation of converged ``z``
+        (the differentiable loop's: the report of Newton's last evaluation carries no
+        derivatives)."""
+        terms, _ = equations(params, st, hist, c, t)
+        beams = terms[:1] if model.n_beams else []
+        _, auxs = assembly.residual(beams, z, STEP_BATCHED_MIN_ELEMENTS) if beams else (None, [None])
+        outs = [jax.vmap(tm.kernel)(z[tm.idx], tm.data)[0] for tm in (terms[len(terms) - nj:] if nj else [])]
+        return (*configuration(st, hist, c, z), *report(auxs, outs))
 
     def _residual(theta, z):
         terms, dead = equations(*theta)
@@ -535,13 +550,13 @@ def _build_run(model: Model, kind: str, opts: NewtonOptions, save_every: int, n_
     def _solve(theta, z0_start):
         bundle, st, _, _, t = theta
         z0, start = z0_start
-        rj, r_only = rj_of(*equations(*theta))
+        rj, r_only = rj_of(*equations(*theta), with_report=not differentiable)
         F = jnp.maximum(force_scale_dyn(bundle, t), 1e-12)
         wr, wq = dof_weights(N, F, L, nm)
         wm = jnp.concatenate([wq[:6 * N], jnp.full(nm, 1.0 / F)])  # multipliers (N, N m) in the reused-factor error
         frames = st.R if start is not None and ROTATE_KEPT_FACTORS else None
-        res = newton(rj, z0, free, wr, wq, opts, r_only, plan, start, wm, frames)
-        return res.q, (res.status, res.iterations, res.residual_norm, res.factorization, res.jacobians)
+        res = newton(rj, z0, free, wr, wq, opts, r_only, plan, start, wm, frames, report=not differentiable)
+        return res.q, (res.status, res.iterations, res.residual_norm, res.factorization, res.jacobians, res.report)
 
     solve_step = implicit_root(_residual, _jacobian, _solve, free, plan)
     error_weights = np.tile(np.r_[np.full(3, 1.0 / L), np.ones(3)], N)  # Newton's unknown scaling (x / L, g)
@@ -576,8 +591,8 @@ def _build_run(model: Model, kind: str, opts: NewtonOptions, save_every: int, n_
                 fac, age, valid, c_old = cr.jac
                 cv = _coefficient_vector(c)
                 start = (fac, age, valid & jnp.all(jnp.abs(cv - c_old) <= 1e-6 * jnp.abs(cv)))
-            zq, (r_status, r_iters, r_norm, fac_new, n_jac) = solve_step((params, cr.st, cr.hist, c, t_new),
-                                                                  jax.lax.stop_gradient((z0, start)))
+            zq, (r_status, r_iters, r_norm, fac_new, n_jac, rep) = solve_step((params, cr.st, cr.hist, c, t_new),
+                                                                       jax.lax.stop_gradient((z0, start)))
             res = NewtonResult(zq, r_iters, r_status, r_norm, jnp.zeros(()))
             ok = res.status == Status.SUCCESS
             if error_control:
@@ -585,7 +600,10 @@ def _build_run(model: Model, kind: str, opts: NewtonOptions, save_every: int, n_
                 accurate = err <= tol
                 res = res._replace(status=jnp.where(ok & ~accurate, Status.ERROR_TOO_LARGE, res.status))
                 ok = ok & accurate
-            q, kin, sec, reac, viol = post(params, cr.st, cr.hist, c, t_new, res.q)
+            if differentiable:
+                q, kin, sec, reac, viol = post(params, cr.st, cr.hist, c, t_new, res.q)
+            else:  # Newton's last evaluation was at res.q
+                (q, kin), (sec, reac, viol) = configuration(cr.st, cr.hist, c, res.q), rep
             new_st = State(
                 x=kin.x,  # the configuration the converged iteration's kernels saw
                 R=kin.R,
