@@ -115,6 +115,7 @@ nav:
       - jfvbeam.banded: api/banded.md
       - jfvbeam.programs: api/programs.md
       - jfvbeam.traced: api/traced.md
+      - jfvbeam.gather: api/gather.md
       - jfvbeam.rotations: api/rotations.md
       - jfvbeam.timefunctions: api/timefunctions.md
       - examples.windmill: api/examples.windmill.md
