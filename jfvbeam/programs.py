@@ -17,6 +17,12 @@ values are arguments, never part of the key.  A program that cannot be exported 
 callback) or a model field of an unknown type falls back to plain :func:`_config.jit`;
 so does an unreadable file, which is then written anew.
 
+A program's ``prefetch(*args)`` (arrays or ``jax.ShapeDtypeStruct`` leaves) traces and
+lowers it at once and compiles it in a background thread (XLA releases the GIL): ``simulate``
+prefetches a new time loop from the shapes of its consistent start, then traces, compiles and
+runs the start while XLA compiles the loop (``benchmarks/README.md``, "the loop compiled
+while the start runs").
+
 Stored in ``<cache dir>/programs`` (``JFVBEAM_CACHE_DIR``, default
 ``~/.cache/jfvbeam/jax``), a file of 0.1-1 MB per model and program; off, like the
 compilation cache, with ``JFVBEAM_NO_CACHE=1``, or with :data:`ENABLED` set to ``False``.
@@ -197,8 +203,31 @@ def _exported(model, name, fn, leaves, treedef, once):
     def run(leaves):
         return jax.tree_util.tree_unflatten(out_tree, compiled(*leaves))
 
-    run._cache_size = compiled._cache_size
+    def ahead(leaves):  # lowered now; the returned function compiles it
+        lowered = compiled.lower(*leaves)
+
+        def finish():
+            exe = lowered.compile()
+            return lambda *args: jax.tree_util.tree_unflatten(out_tree, exe(*jax.tree_util.tree_leaves(args)))
+
+        return finish
+
+    run._cache_size, run.ahead = compiled._cache_size, ahead
     return run
+
+
+_compiler = None
+
+
+def _background(fn):
+    """``fn()`` run in the library's compile thread (XLA releases the GIL while it
+    compiles): a ``concurrent.futures.Future``."""
+    global _compiler
+    if _compiler is None:
+        from concurrent.futures import ThreadPoolExecutor
+
+        _compiler = ThreadPoolExecutor(max_workers=1, thread_name_prefix="jfvbeam-compile")
+    return _compiler.submit(fn)
 
 
 def jit(model, name, fn, once=False):
@@ -207,20 +236,39 @@ def jit(model, name, fn, once=False):
     kept on disk under the key described in the module docstring.  ``name`` must name
     everything static that ``fn`` closes over besides ``model``."""
     plain = _config.jit(fn, once=once)
-    programs = {}
+    programs, ahead, called = {}, {}, set()
 
-    def call(*args):
-        if directory() is None:
-            return plain(*args)
+    def signature(args):
         leaves, treedef = jax.tree_util.tree_flatten(args)
-        sig = (treedef, tuple(str(jax.typeof(x)) for x in leaves))
+        return leaves, treedef, (treedef, tuple(str(jax.typeof(x)) for x in leaves))
+
+    def program(leaves, treedef, sig):
+        if directory() is None:
+            return None
         if sig not in programs:
             programs[sig] = _exported(model, name, fn, leaves, treedef, once)
-        run = programs[sig]
+        return programs[sig]
+
+    def call(*args):
+        leaves, treedef, sig = signature(args)
+        called.add(sig)
+        if sig in ahead:
+            return ahead[sig].result()(*args)
+        run = program(leaves, treedef, sig)
         return plain(*args) if run is None else run(leaves)
 
-    call.lower = plain.lower  # the traced program, as jax.jit's (program-size probes and tests)
+    def prefetch(*args):
+        """Trace and lower the program for ``args`` (arrays or ``jax.ShapeDtypeStruct``
+        leaves) now, and compile it in the background; a later call of that signature waits
+        for it.  Nothing happens for a signature already called or prefetched."""
+        leaves, treedef, sig = signature(args)
+        if sig in called or sig in ahead:
+            return
+        run = program(leaves, treedef, sig)
+        ahead[sig] = _background(plain.lower(*args).compile if run is None else run.ahead(leaves))
+
+    call.lower, call.prefetch = plain.lower, prefetch  # the traced program, as jax.jit's (probes, tests)
     # compiled programs, as jax.jit's (tests count compilations)
-    call._cache_size = lambda: plain._cache_size() + sum(
+    call._cache_size = lambda: plain._cache_size() + len(ahead) + sum(
         f._cache_size() for f in programs.values() if f is not None)
     return call

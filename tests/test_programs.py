@@ -112,3 +112,20 @@ def test_an_unreadable_file_is_traced_and_written_anew(disk):
     np.testing.assert_array_equal(sim.position, ref.position)
     sim = jf.simulate(pendulum()[0], params, 0.02, 1e-3)
     assert counts["read"] == 2
+
+
+def test_carry_shape_is_that_of_the_consistent_start():
+    """simulate prefetches the loop from _carry_shape, which does not trace the start: the
+    structure, shapes and dtypes must be those of the start's result."""
+    import jax
+
+    from jfvbeam.analyses import dynamic
+    from jfvbeam.examples import windmill
+    from jfvbeam.state import initial_state
+
+    for model, params in (pendulum(), windmill.build_windmill("rigid", omega=30.0)[:2]):
+        for integrator, kept in (("ms", "dense"), ("galpha", "")):
+            args = (model, integrator, params, initial_state(params), np.float64(1e-3), kept)
+            full = jax.eval_shape(lambda p, s, h: dynamic._initial_carry(*args[:2], p, s, h, kept), *args[2:5])
+            assert jax.tree.structure(full) == jax.tree.structure(dynamic._carry_shape(*args))
+            assert jax.tree.leaves(full) == jax.tree.leaves(dynamic._carry_shape(*args))

@@ -925,6 +925,25 @@ def _initial_carry(model, integrator, params, st0, h, kept=""):
                   jnp.int32(0), jnp.int32(0), jnp.zeros(()), *out0, h, jnp.int32(0), _jac_start(model, kept))
 
 
+def _carry_shape(model, integrator, params, st0, h, kept=""):
+    """The shapes and dtypes of :func:`_initial_carry`'s result (``jax.ShapeDtypeStruct``
+    leaves), without tracing the consistent start: zeros in place of its solution."""
+
+    def placeholder(model, integrator, params, st0):
+        v0 = params.nodes.velocity
+        hist = integrators.initial_history(v0, params.nodes.angular_velocity, jnp.zeros_like(v0), jnp.zeros_like(v0))
+        E, n_joints = model.n_beams, sum(len(ids) for _, _, ids in model.joint_groups)
+        out0 = (jnp.zeros((E, 2, 6)), jnp.zeros((E, 2, 6)), jnp.zeros((n_joints, 6)), jnp.zeros(()))
+        return st0, hist, jnp.zeros(model.n_unknowns), out0
+
+    def carry(params, st0, h):
+        st, hist, z, out0 = placeholder(model, integrator, params, st0)
+        return _Carry(st, hist, z, jnp.zeros(()), h, jnp.bool_(True), jnp.int32(0), jnp.int32(0),
+                      jnp.int32(0), jnp.int32(0), jnp.zeros(()), *out0, h, jnp.int32(0), _jac_start(model, kept))
+
+    return jax.eval_shape(carry, params, st0, h)
+
+
 @dataclass(frozen=True)
 class Restart:
     """Everything a time integration carries from step to step (configuration, kinematic
@@ -1102,15 +1121,19 @@ def simulate(model: Model, params: Params, t_end: float, dt: float, *, integrato
         return init, _config.jit(go.resume) if progress else programs.jit(mv, key, go.resume)
 
     fns = model.cached(key, build)
+    tol = np.float64(error_tol if control else np.inf)  # numpy scalars: no eager conversion programs
     if restart is None:
         st0 = initial_state(params) if state is None else state._replace(loads=initial_state(params).loads)
-        carry0, k0 = fns[0](params, st0, np.float64(dt)), 0
+        tail = (np.float64(dt), np.float64(rho_inf), np.int32(0), tol, np.int32(n_steps))
+        if hasattr(fns[1], "prefetch"):  # a new loop compiles while the consistent start traces and runs
+            fns[1].prefetch(params, _carry_shape(model, integrator, params, st0, np.float64(dt), kept), *tail)
+        carry0 = fns[0](params, st0, np.float64(dt))
     else:
-        carry0, k0 = restart.carry, restart.step
+        carry0 = restart.carry
         if restart.factorization != kept:  # another linear solver or Newton method: fresh factors
             carry0 = carry0._replace(jac=_jac_start(model, kept))
-    tol = np.float64(error_tol if control else np.inf)  # numpy scalars: no eager conversion programs
-    carry, outs = fns[1](params, carry0, np.float64(dt), np.float64(rho_inf), np.int32(k0), tol, np.int32(n_steps))
+        tail = (np.float64(dt), np.float64(rho_inf), np.int32(restart.step), tol, np.int32(n_steps))
+    carry, outs = fns[1](params, carry0, *tail)
     outs = jax.tree_util.tree_map(lambda a: np.asarray(a)[: n_out + 1], outs)
     status = Status(int(carry.status))
     if status != Status.SUCCESS and raise_on_failure:
