@@ -919,29 +919,27 @@ def _jac_start(model: Model, kept: str):
         jnp.zeros(n_coef)
 
 
-def _initial_carry(model, integrator, params, st0, h, kept=""):
-    st, hist, z, out0 = _initial(model, integrator, params, st0)
+def _first_carry(model, st, hist, z, out0, h, kept):
     return _Carry(st, hist, z, jnp.zeros(()), h, jnp.bool_(True), jnp.int32(0), jnp.int32(0),
                   jnp.int32(0), jnp.int32(0), jnp.zeros(()), *out0, h, jnp.int32(0), _jac_start(model, kept))
+
+
+def _initial_carry(model, integrator, params, st0, h, kept=""):
+    return _first_carry(model, *_initial(model, integrator, params, st0), h, kept)
 
 
 def _carry_shape(model, integrator, params, st0, h, kept=""):
     """The shapes and dtypes of :func:`_initial_carry`'s result (``jax.ShapeDtypeStruct``
     leaves), without tracing the consistent start: zeros in place of its solution."""
 
-    def placeholder(model, integrator, params, st0):
+    def placeholder(params, st0, h):
         v0 = params.nodes.velocity
         hist = integrators.initial_history(v0, params.nodes.angular_velocity, jnp.zeros_like(v0), jnp.zeros_like(v0))
         E, n_joints = model.n_beams, sum(len(ids) for _, _, ids in model.joint_groups)
         out0 = (jnp.zeros((E, 2, 6)), jnp.zeros((E, 2, 6)), jnp.zeros((n_joints, 6)), jnp.zeros(()))
-        return st0, hist, jnp.zeros(model.n_unknowns), out0
+        return _first_carry(model, st0, hist, jnp.zeros(model.n_unknowns), out0, h, kept)
 
-    def carry(params, st0, h):
-        st, hist, z, out0 = placeholder(model, integrator, params, st0)
-        return _Carry(st, hist, z, jnp.zeros(()), h, jnp.bool_(True), jnp.int32(0), jnp.int32(0),
-                      jnp.int32(0), jnp.int32(0), jnp.zeros(()), *out0, h, jnp.int32(0), _jac_start(model, kept))
-
-    return jax.eval_shape(carry, params, st0, h)
+    return jax.eval_shape(placeholder, params, st0, h)
 
 
 @dataclass(frozen=True)
