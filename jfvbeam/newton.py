@@ -171,7 +171,6 @@ def newton(rj, q0, free: np.ndarray, wr, wq, opts: NewtonOptions, r_only=None, p
 
     def body(c):
         q, it, done, status, rn_prev, um_prev, fac, age, stale, theta_max, n_jac, theta_prev, final, rep = c
-        c_in = c
         refresh = jnp.bool_(True)
         if staged:
             def fresh(q):
@@ -225,7 +224,7 @@ def newton(rj, q0, free: np.ndarray, wr, wq, opts: NewtonOptions, r_only=None, p
         # converged by the update: evaluate once more at q_new (the next, final, iteration
         # keeps everything but the report: the factors are not refreshed in it)
         moved = conv & finite & ~res_ok & ~final
-        out = jax.tree_util.tree_map(lambda a, b: jnp.where(final, a, b), c_in[:6] + c_in[7:12],
+        out = jax.tree_util.tree_map(lambda a, b: jnp.where(final, a, b), c[:6] + c[7:12],
                                      out[:6] + out[7:])
         out = out[:6] + (fac,) + out[6:]
         return out[:2] + ((out[2] & ~moved) | final,) + out[3:] + (moved, rep)
