@@ -2,7 +2,8 @@
 
 Single-threaded BLAS (a threaded OpenBLAS beside XLA's threads made small dense solves
 10-100x slower on the 2-core machine), single-threaded Eigen inside XLA, and jfvbeam's
-persistent compilation cache off, so that "compile" means a real compilation.  Values
+persistent compilation cache off, so that "compile" means a real compilation, and
+time loops compiled optimised at once (``JFVBEAM_TIERED=0``: no quick executable first).  Values
 already in the environment are respected.  Import it first: ``import _bench_env``.
 
 The process is also pinned to one core (``JFVBEAM_BENCH_ALL_CORES=1`` keeps them all):
@@ -18,6 +19,7 @@ os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 os.environ.setdefault("OMP_NUM_THREADS", "1")
 os.environ.setdefault("MKL_NUM_THREADS", "1")
 os.environ.setdefault("JFVBEAM_NO_CACHE", "1")
+os.environ.setdefault("JFVBEAM_TIERED", "0")  # time loops optimised at once (no quick executable first)
 if "xla_cpu_multi_thread_eigen" not in os.environ.get("XLA_FLAGS", ""):
     os.environ["XLA_FLAGS"] = (os.environ.get("XLA_FLAGS", "") + " --xla_cpu_multi_thread_eigen=false").strip()
 

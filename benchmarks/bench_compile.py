@@ -88,6 +88,16 @@ def _simulate_windmill(model, params, t_end=T_END):
                        newton_options=jf.NewtonOptions(jacobian_reuse=2))
 
 
+def _optimise():
+    """Seconds until the optimised executables of the tiered programs (compiled in the
+    background from the first call) are ready: the runs timed after it run those."""
+    from jfvbeam import programs
+
+    t0 = time.perf_counter()
+    programs.optimise()
+    return time.perf_counter() - t0
+
+
 def worker_windmill(blades, air, repeats):
     t0 = time.perf_counter()
     model, params, _ = _windmill(blades, air)
@@ -95,6 +105,8 @@ def worker_windmill(blades, air, repeats):
     t0 = time.perf_counter()
     sim = _simulate_windmill(model, params)
     first = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    tiers_wait = _optimise()
     runs = []
     for _ in range(repeats):
         t0 = time.perf_counter()
@@ -102,7 +114,8 @@ def worker_windmill(blades, air, repeats):
         runs.append(time.perf_counter() - t0)
     run = sorted(runs)[len(runs) // 2]
     n_steps = int(round(T_END / DT))
-    return dict(setup_s=setup, first_call_s=first, run_s=run, compile_s=first - run, ms_per_step=1e3 * run / n_steps,
+    return dict(setup_s=setup, first_call_s=first, optimised_wait_s=tiers_wait, run_s=run, compile_s=first - run,
+                ms_per_step=1e3 * run / n_steps,
                 status=sim.status.name, unknowns=int(model.n_unknowns), steps=int(sim.steps),
                 iterations_per_step=float(sim.iterations.sum() / max(sim.steps, 1)))
 
@@ -213,6 +226,7 @@ def worker_cantilever(after_windmill, repeats):
     t0 = time.perf_counter()
     jf.simulate(model, params, C_T, C_DT, save_every=C_SAVE)
     out["first_call_s"] = time.perf_counter() - t0
+    _optimise()
     runs = []
     for _ in range(repeats):
         t0 = time.perf_counter()

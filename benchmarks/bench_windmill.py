@@ -23,6 +23,7 @@ import os
 
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 os.environ.setdefault("JFVBEAM_NO_CACHE", "1")
+os.environ.setdefault("JFVBEAM_TIERED", "0")  # the optimised time loop at once: its run time
 
 import argparse  # noqa: E402
 import json  # noqa: E402

@@ -5,12 +5,25 @@ Set ``JFVBEAM_NO_CACHE=1`` to leave the compilation cache (and :mod:`jfvbeam.pro
 lowered programs) off, or ``JFVBEAM_CACHE_DIR`` to move it (default
 ``~/.cache/jfvbeam/jax``).
 
+On x86-64 the library caps XLA's CPU code at AVX (:data:`ISA_FLAG`, added to
+``XLA_FLAGS`` on import unless the user set ``--xla_cpu_max_isa``; ``JFVBEAM_ISA_CAP=0``
+leaves it off).  XLA's code then has no fused multiply-adds, which LLVM forms at backend
+optimisation level 2 but not at level 0, and no AVX-512 vectors: results are the same bit
+for bit at every optimisation level and on every x86-64 CPU with AVX (numpy's too, for a
+``a * b + c``).  It costs nothing measurable on the windmill's steps and 10-20 % on the
+element kernels of a 10^4-element chain (``benchmarks/README.md``, "Tiered time loops").
+
+It lets the time loop be *tiered* (:func:`tiered`, :class:`jfvbeam.programs.Tiers`): a new
+loop is compiled at level 0 first (the windmill's in 2-2.5 s instead of 4.5-6 s, its steps
+2-4x slower), and its optimised code is compiled in the background once the run time spent
+on the quick code reaches that compile time; ``simulate`` switches to it between segments
+of a run, changing no bit.  ``JFVBEAM_TIERED=0`` compiles the optimised loop at once (the
+benchmarks do, to time it); :func:`jfvbeam.programs.optimise` upgrades every loop now.
+
 Set ``JFVBEAM_FAST_COMPILE=1`` (in the environment, before the first JAX computation of
-the process) to compile with XLA's backend optimisation level 0 and without the CPU
-fusion emitters process-wide: on the 2-core development machine the windmill's cold first
-call takes 5.3-5.8 s instead of 7.8-9.4 s and its steps run 2-2.5 times slower.  Worth it for exploration and
-tests (short runs, many models), not for long simulations or benchmarks.  The test suite
-turns it on.
+the process) to compile everything with XLA's backend optimisation level 0 and without the
+CPU fusion emitters process-wide (no tiers then): steps run 2-4 times slower.  The test
+suite turns it on (test programs are compiled once and run briefly).
 
 The library's large programs (the time loop and its consistent start, static solves,
 linearisations) are compiled on CPU without XLA's fusion emitters, as a per-program
@@ -23,13 +36,27 @@ windmill's 1 s).  ``JFVBEAM_FUSION_EMITTERS=1`` keeps XLA's default (unless
 
 import functools
 import os
+import platform
 
 FAST_COMPILE_FLAGS = ("--xla_backend_optimization_level=0", "--xla_cpu_use_fusion_emitters=false")
+# XLA's CPU code no wider than AVX, so without fused multiply-adds: the same bits at every
+# backend optimisation level and on every x86-64 CPU with AVX (see the module docstring)
+ISA_FLAG = "--xla_cpu_max_isa=AVX"
 
-if os.environ.get("JFVBEAM_FAST_COMPILE", "0") not in ("", "0"):
-    _flags = os.environ.get("XLA_FLAGS", "").split()
-    _names = {f.split("=")[0] for f in _flags}
-    os.environ["XLA_FLAGS"] = " ".join(_flags + [f for f in FAST_COMPILE_FLAGS if f.split("=")[0] not in _names])
+_FAST = os.environ.get("JFVBEAM_FAST_COMPILE", "0") not in ("", "0")
+_TIERED = os.environ.get("JFVBEAM_TIERED", "1") not in ("", "0") and not _FAST
+
+
+def _add_flags(new):
+    flags = os.environ.get("XLA_FLAGS", "").split()
+    names = {f.split("=")[0] for f in flags}
+    os.environ["XLA_FLAGS"] = " ".join(flags + [f for f in new if f.split("=")[0] not in names])
+
+
+if _FAST:
+    _add_flags(FAST_COMPILE_FLAGS)
+if os.environ.get("JFVBEAM_ISA_CAP", "1") not in ("", "0") and platform.machine().lower() in ("x86_64", "amd64"):
+    _add_flags((ISA_FLAG,))  # a --xla_cpu_max_isa the user set wins
 
 import jax  # noqa: E402
 
@@ -51,14 +78,39 @@ def compiler_options():
     return opts
 
 
+def options(quick=False):
+    """:func:`compiler_options`, with ``quick`` at XLA's backend optimisation level 0."""
+    opts = dict(compiler_options())
+    if quick and opts:
+        opts["xla_backend_optimization_level"] = 0
+    return opts
+
+
+@functools.lru_cache(maxsize=None)
+def tiered():
+    """Whether the time loop starts on a quickly compiled program (:class:`programs.Tiers`):
+    on CPU, unless ``JFVBEAM_TIERED=0`` or ``JFVBEAM_FAST_COMPILE``, and only where the
+    quick and the optimised code give the same bits, checked once on a multiply-add and an
+    exponential.  They differ where XLA's code uses fused multiply-adds: without
+    :data:`ISA_FLAG` (``JFVBEAM_ISA_CAP=0``, another ``--xla_cpu_max_isa``, an XLA backend
+    started before this module was imported) or on an ARM CPU."""
+    if not _TIERED or not compiler_options():
+        return False
+    import numpy as np
+
+    x = np.array([1.0 + 2.0**-30, 0.3, -1.7, 2.5] * 4)
+    y = np.array([1.0 - 2.0**-30, 0.7, 1.1, -0.9] * 4)
+    f = lambda a, b: (a * b - 1.0, jax.numpy.exp(a * 0.37 + b))  # noqa: E731
+    quick, full = (jax.jit(f, compiler_options=options(q))(x, y) for q in (True, False))
+    return all(np.array_equal(a, b) for a, b in zip(quick, full))
+
+
 def jit(fn, once=False, **kwargs):
     """``jax.jit`` with :func:`compiler_options`.  ``once``: a program run once per call of
     the library (the time loop's consistent start) is compiled at XLA's backend optimisation
     level 0: the windmill's start compiles in 1.1 s instead of 2.3 s and runs in 2.3
     instead of 1.7 ms (``benchmarks/README.md``, "the windmill's first call")."""
-    opts = dict(compiler_options())
-    if once and opts:
-        opts["xla_backend_optimization_level"] = 0
+    opts = options(quick=once)
     return jax.jit(fn, compiler_options=opts, **kwargs) if opts else jax.jit(fn, **kwargs)
 
 _dir = None

@@ -23,6 +23,13 @@ prefetches a new time loop from the shapes of its consistent start, then traces,
 runs the start while XLA compiles the loop (``benchmarks/README.md``, "the loop compiled
 while the start runs").
 
+A *tiered* program (``jit(..., tiered=True)``, the time loop) keeps, per signature, a
+:class:`Tiers`: an executable compiled at XLA's backend optimisation level 0 first, and the
+optimised one, compiled in the background on request (``simulate`` asks once the time run
+on the quick one reaches its compile time) and written to the compilation cache with a
+marker beside the program's file, so that a new process compiles (reads) the optimised one
+at once.  With :mod:`jfvbeam._config`'s ISA cap both give the same bits.
+
 Stored in ``<cache dir>/programs`` (``JFVBEAM_CACHE_DIR``, default
 ``~/.cache/jfvbeam/jax``), a file of 0.1-1 MB per model and program; off, like the
 compilation cache, with ``JFVBEAM_NO_CACHE=1``, or with :data:`ENABLED` set to ``False``.
@@ -39,6 +46,8 @@ import importlib
 import os
 import pathlib
 import pickle
+import time
+import weakref
 
 import jax
 import numpy as np
@@ -213,30 +222,102 @@ def _exported(model, name, fn, leaves, treedef, once):
         return finish
 
     run._cache_size, run.ahead = compiled._cache_size, ahead
+    run.lower = lambda leaves: jax.jit(exported.call).lower(*leaves)  # options given at compile
+    run.invoke = lambda exe, args: jax.tree_util.tree_unflatten(out_tree, exe(*jax.tree_util.tree_leaves(args)))
+    run.marker = path + ".optimized"  # written once the optimised executable was compiled
     return run
 
 
-_compiler = None
+_compilers = {}
 
 
-def _background(fn):
-    """``fn()`` run in the library's compile thread (XLA releases the GIL while it
-    compiles): a ``concurrent.futures.Future``."""
-    global _compiler
-    if _compiler is None:
+def _background(fn, lane="compile"):
+    """``fn()`` run in one of the library's compile threads (XLA releases the GIL while it
+    compiles), one thread per ``lane``: a ``concurrent.futures.Future``.  The optimised
+    executables of :class:`Tiers` have a lane of their own, so that a program needed now
+    never waits behind one."""
+    if lane not in _compilers:
         from concurrent.futures import ThreadPoolExecutor
 
-        _compiler = ThreadPoolExecutor(max_workers=1, thread_name_prefix="jfvbeam-compile")
-    return _compiler.submit(fn)
+        _compilers[lane] = ThreadPoolExecutor(max_workers=1, thread_name_prefix=f"jfvbeam-{lane}")
+    return _compilers[lane].submit(fn)
 
 
-def jit(model, name, fn, once=False):
+class Tiers:
+    """One argument signature of a tiered program (:func:`jit` with ``tiered=True``): a
+    quick executable, compiled first at XLA's backend optimisation level 0, and the
+    optimised one, compiled in the background on :meth:`upgrade` and used once it is ready.
+    With :func:`_config.tiered` their results are bit for bit the same, so a caller may
+    switch between them at any point (``simulate`` does, between segments of a run).
+
+    Where a program's optimised executable was compiled once (a marker beside its disk
+    program), a new process compiles that one at once: the compilation cache reads it.
+    ``quick_compile_s``: the quick compilation's seconds; ``quick_run_s``: seconds the
+    caller spent running the quick executable (``simulate`` adds them up)."""
+
+    def __init__(self, lowered, invoke, marker):
+        _live.add(self)
+        self._lowered, self._invoke, self._marker = lowered, invoke, marker
+        self.quick_compile_s, self.quick_run_s = None, 0.0
+        self.quick = self.optimized = None
+        if marker is not None and os.path.exists(marker):
+            self.upgrade()
+        else:
+            self.quick = _background(self._compile_quick)
+
+    def _compile_quick(self):
+        t = time.perf_counter()
+        exe = self._lowered.compile(compiler_options=_config.options(quick=True))
+        self.quick_compile_s = time.perf_counter() - t
+        return exe
+
+    def _compile_optimized(self):
+        exe = self._lowered.compile(compiler_options=_config.options())
+        if self._marker is not None:
+            try:
+                pathlib.Path(self._marker).touch()
+            except OSError:
+                pass
+        return exe
+
+    def upgrade(self):
+        """Compile the optimised executable in the background (once)."""
+        if self.optimized is None:
+            self.optimized = _background(self._compile_optimized, "optimise")
+
+    def optimized_ready(self):
+        """Whether calls now run the optimised executable."""
+        return self.optimized is not None and (self.quick is None or self.optimized.done())
+
+    def __call__(self, *args):
+        """The optimised executable if ready, else the quick one (waiting for it)."""
+        return self._invoke((self.optimized if self.optimized_ready() else self.quick).result(), args)
+
+
+_live = weakref.WeakSet()
+
+
+def optimise():
+    """Compile the optimised executable of every tiered program in memory that runs its
+    quick one, and wait for them: later calls run the optimised code (for timing runs, or
+    before a long computation)."""
+    for t in list(_live):
+        t.upgrade()
+    for t in list(_live):
+        t.optimized.result()
+
+
+def jit(model, name, fn, once=False, tiered=False):
     """``fn`` (a pure function of arrays, closing over ``model`` and the static options in
     ``name``) compiled like :func:`_config.jit` (``once`` as there), its lowered program
     kept on disk under the key described in the module docstring.  ``name`` must name
-    everything static that ``fn`` closes over besides ``model``."""
+    everything static that ``fn`` closes over besides ``model``.
+
+    ``tiered`` (where :func:`_config.tiered`): each signature is a :class:`Tiers`, returned
+    by the program's ``tiers(*args)``; calls run its best executable ready."""
     plain = _config.jit(fn, once=once)
-    programs, ahead, called = {}, {}, set()
+    programs, ahead, called, tier = {}, {}, set(), {}
+    tiered = tiered and _config.tiered()
 
     def signature(args):
         leaves, treedef = jax.tree_util.tree_flatten(args)
@@ -249,9 +330,25 @@ def jit(model, name, fn, once=False):
             programs[sig] = _exported(model, name, fn, leaves, treedef, once)
         return programs[sig]
 
+    def tiers(*args):
+        """The :class:`Tiers` of ``args``' signature (created, its quick compilation
+        started, on first use); ``None`` for an untiered program."""
+        if not tiered:
+            return None
+        leaves, treedef, sig = signature(args)
+        if sig not in tier:
+            run = program(leaves, treedef, sig)
+            if run is None:
+                tier[sig] = Tiers(jax.jit(fn).lower(*args), lambda exe, a: exe(*a), None)
+            else:
+                tier[sig] = Tiers(run.lower(leaves), run.invoke, run.marker)
+        return tier[sig]
+
     def call(*args):
         leaves, treedef, sig = signature(args)
         called.add(sig)
+        if tiered:
+            return tiers(*args)(*args)
         if sig in ahead:
             return ahead[sig].result()(*args)
         run = program(leaves, treedef, sig)
@@ -261,14 +358,17 @@ def jit(model, name, fn, once=False):
         """Trace and lower the program for ``args`` (arrays or ``jax.ShapeDtypeStruct``
         leaves) now, and compile it in the background; a later call of that signature waits
         for it.  Nothing happens for a signature already called or prefetched."""
+        if tiered:
+            tiers(*args)
+            return
         leaves, treedef, sig = signature(args)
         if sig in called or sig in ahead:
             return
         run = program(leaves, treedef, sig)
         ahead[sig] = _background(plain.lower(*args).compile if run is None else run.ahead(leaves))
 
-    call.lower, call.prefetch = plain.lower, prefetch  # the traced program, as jax.jit's (probes, tests)
+    call.lower, call.prefetch, call.tiers = plain.lower, prefetch, tiers  # the traced program, as jax.jit's (probes, tests)
     # compiled programs, as jax.jit's (tests count compilations)
-    call._cache_size = lambda: plain._cache_size() + len(ahead) + sum(
+    call._cache_size = lambda: plain._cache_size() + len(ahead) + len(tier) + sum(
         f._cache_size() for f in programs.values() if f is not None)
     return call

@@ -1,5 +1,6 @@
 """First-call cost of the windmill (``python benchmarks/probes/first_call_windmill.py rigid``):
-1 s at dt = 0.005 s, then a run of a nearby length (1.1 s: 110 outputs, in the same output
+1 s at dt = 0.005 s (a tiered loop: on its quick executable), then, once the optimised
+executable compiled in the background is ready (the wait printed), a run of the same length, one of a nearby length (1.1 s: 110 outputs, in the same output
 bucket as 100, no compilation) and of a new length (2 s, another bucket: the loop
 recompiles).  Compare two
 trees side by side with ``PYTHONPATH=<tree> python ...``.  The persistent compilation cache
@@ -15,7 +16,12 @@ from jfvbeam.examples import windmill as W
 blades = sys.argv[1]
 model, params, ids = W.build_windmill(blades, omega=30.0)
 t, c = time.perf_counter(), time.process_time(); s = jf.simulate(model, params, 1.0, 0.005, save_every=2, newton_options=jf.NewtonOptions(jacobian_reuse=2)); first, cpu = time.perf_counter()-t, time.process_time()-c
+from jfvbeam import programs
+t = time.perf_counter()
+if hasattr(programs, "optimise"):  # tiered loops: wait for the optimised code (compiled in the background)
+    programs.optimise()
+wait = time.perf_counter() - t
 t = time.perf_counter(); s = jf.simulate(model, params, 1.0, 0.005, save_every=2, newton_options=jf.NewtonOptions(jacobian_reuse=2)); run = time.perf_counter()-t
 t = time.perf_counter(); s1 = jf.simulate(model, params, 1.1, 0.005, save_every=2, newton_options=jf.NewtonOptions(jacobian_reuse=2)); near = time.perf_counter()-t
 t = time.perf_counter(); s2 = jf.simulate(model, params, 2.0, 0.005, save_every=2, newton_options=jf.NewtonOptions(jacobian_reuse=2)); other = time.perf_counter()-t
-print(f"{jf.__file__.split('/jfvbeam/')[0]} {blades}: first call {first:.1f} s (CPU {cpu:.1f} s), run {run:.2f} s, compile {first-run:.1f} s; 1.1 s run {near:.2f} s; new length first call {other:.1f} s; hub {s.position[-1, model.node(ids['hub'])]}")
+print(f"{jf.__file__.split('/jfvbeam/')[0]} {blades}: first call {first:.1f} s (CPU {cpu:.1f} s), optimised code {wait:.1f} s later, run {run:.2f} s, compile {first-run:.1f} s; 1.1 s run {near:.2f} s; new length first call {other:.1f} s; hub {s.position[-1, model.node(ids['hub'])]}")

@@ -3,7 +3,9 @@ benchmarks/probes/windmill_runs.py``): 2 s at dt = 0.005 s with ``simulate``'s d
 rigid and elastic blades, best and median of 5 runs after a first one, with the Newton
 Jacobians and iterations (the same counts in two trees mean the same iteration path).
 Compare trees side by side with ``PYTHONPATH=<tree> python ...``, alternating."""
+import os
 import time
+os.environ.setdefault("JFVBEAM_TIERED", "0")  # the optimised loop at once
 import numpy as np, jfvbeam as jf
 from jfvbeam.examples import windmill as W
 out = []

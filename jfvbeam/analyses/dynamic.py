@@ -22,6 +22,7 @@ massless "static" nodes get zero acceleration).
 
 from __future__ import annotations
 
+import time
 from dataclasses import dataclass
 from typing import NamedTuple
 
@@ -1042,6 +1043,53 @@ def trajectory(model: Model, params: Params, t_end: float, dt: float, *, integra
     return outs, carry.status
 
 
+# a time loop on its quick executable (programs.Tiers) has its optimised one compiled once
+# the time spent running the quick one, this run's remainder included, reaches this many
+# times the quick one's compile time (the quick code's steps take 2-4x as long)
+UPGRADE_AFTER = 1.0
+SEGMENT_S = 0.5  # seconds of a segment run on the quick executable while the optimised compiles
+
+
+def _run_loop(loop, params, carry0, tail, save_every):
+    """``loop(params, carry0, *tail)``, or, while a tiered loop runs its quick executable,
+    the same in segments that continue one another as restarts do (bit for bit the
+    uninterrupted run), switching to the optimised executable as soon as it is ready:
+    ``(final carry, outputs)``, the outputs of the valid intervals only."""
+    tiers = loop.tiers(params, carry0, *tail) if hasattr(loop, "tiers") else None
+    if tiers is None or tiers.optimized_ready():
+        return loop(params, carry0, *tail)
+    h, rho, k0, tol, n = tail
+    n, k0 = int(n), int(k0)
+    pieces, carry, done, rate = [], carry0, 0, None
+    while True:
+        optimized = tiers.optimized_ready()
+        if optimized or rate is None and n <= 2 * save_every:
+            seg = n - done
+        elif rate is None:  # a first segment measures the quick code's rate
+            seg = max(1, n // (16 * save_every)) * save_every
+        else:
+            seg = max(1, int(SEGMENT_S / max(rate, 1e-9)) // save_every) * save_every
+        seg = min(seg, n - done)
+        if not optimized:
+            tiers.quick.result()  # compiled (the rate counts the run alone)
+        t = time.perf_counter()
+        carry, outs = jax.block_until_ready(tiers(params, carry, h, rho, np.int32(k0 + done), tol, np.int32(seg)))
+        if not optimized:
+            took = time.perf_counter() - t
+            tiers.quick_run_s += took
+            rate = took / seg
+        m = -(-seg // save_every)
+        pieces.append(jax.tree_util.tree_map(lambda a: np.asarray(a)[(0 if done == 0 else 1): m + 1], outs))
+        done += seg
+        if done >= n or int(carry.status) != Status.SUCCESS:
+            break
+        if not optimized and tiers.quick_run_s + rate * (n - done) >= UPGRADE_AFTER * (tiers.quick_compile_s or 0.0):
+            tiers.upgrade()
+    if len(pieces) == 1:
+        return carry, pieces[0]
+    return carry, jax.tree_util.tree_map(lambda *a: np.concatenate(a), *pieces)
+
+
 def simulate(model: Model, params: Params, t_end: float, dt: float, *, integrator: str = "ms", rho_inf: float = 0.6,
              save_every: int = 1, max_cuts: int = 6,
              newton_options: NewtonOptions = NewtonOptions(rtol=1e-8, xtol=1e-8, max_iter=25, jacobian_reuse=30,
@@ -1077,6 +1125,13 @@ def simulate(model: Model, params: Params, t_end: float, dt: float, *, integrato
     few steps per revolution), where a converged run can otherwise drift or grow without
     an error; status ``ERROR_TOO_LARGE`` after ``max_cuts`` cuts.  One compiled loop
     serves every tolerance (turning the control on compiles another).
+
+    A new time loop starts on a quickly compiled executable (the windmill's first call
+    takes about 4.5 s instead of 6.5 s on the 2-core development machine; its steps run
+    2-4x slower) and switches, between segments of the run, to the optimised one, compiled
+    in the background once the time spent on the quick one reaches that compile time: the
+    results are the same bit for bit (:func:`jfvbeam._config.tiered`;
+    ``JFVBEAM_TIERED=0`` compiles the optimised loop at once).
 
     ``restart``: continue from ``previous.restart`` (a :class:`Restart`, also
     :meth:`Restart.load` from a file) to the absolute time ``t_end``, with the same
@@ -1116,7 +1171,7 @@ def simulate(model: Model, params: Params, t_end: float, dt: float, *, integrato
     def build(mv):
         go = _runner(mv, integrator, newton_options, int(save_every), n_out_b, n_out_b * int(save_every),
                      int(max_cuts), bool(progress), False, error_control=control)
-        return init, _config.jit(go.resume) if progress else programs.jit(mv, key, go.resume)
+        return init, _config.jit(go.resume) if progress else programs.jit(mv, key, go.resume, tiered=True)
 
     fns = model.cached(key, build)
     tol = np.float64(error_tol if control else np.inf)  # numpy scalars: no eager conversion programs
@@ -1131,7 +1186,7 @@ def simulate(model: Model, params: Params, t_end: float, dt: float, *, integrato
         carry0 = restart.carry
         if restart.factorization != kept:  # another linear solver or Newton method: fresh factors
             carry0 = carry0._replace(jac=_jac_start(model, kept))
-    carry, outs = fns[1](params, carry0, *tail)
+    carry, outs = _run_loop(fns[1], params, carry0, tail, int(save_every))
     outs = jax.tree_util.tree_map(lambda a: np.asarray(a)[: n_out + 1], outs)
     status = Status(int(carry.status))
     if status != Status.SUCCESS and raise_on_failure:
