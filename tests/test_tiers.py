@@ -12,8 +12,8 @@ import sys
 import numpy as np
 import pytest
 
-pytestmark = pytest.mark.skipif(platform.machine().lower() not in ("x86_64", "amd64"),
-                                reason="the bits agree through the x86 ISA cap")
+x86 = pytest.mark.skipif(platform.machine().lower() not in ("x86_64", "amd64"),
+                         reason="the bits agree through the x86 ISA cap")
 
 SCRIPT = r"""
 import json, sys, time
@@ -72,6 +72,7 @@ def _run(tmp_path, mode, cache=None):
     return json.loads(out.read_text()), out
 
 
+@x86
 def test_the_switch_to_the_optimised_loop_changes_no_bit(tmp_path):
     cache = tmp_path / "cache"
     report, out = _run(tmp_path, "switch", cache)
@@ -90,6 +91,77 @@ def test_the_switch_to_the_optimised_loop_changes_no_bit(tmp_path):
     np.testing.assert_array_equal(np.load(str(out) + ".npy"), np.load(str(out2) + ".npy"))
 
 
+@x86
 def test_no_tiers_when_jax_computed_before_the_isa_cap(tmp_path):
     report, _ = _run(tmp_path, "backend-first")
     assert report == {"tiered": False}
+
+
+class _Segmented:
+    """A stand-in for a loop's :class:`~jfvbeam.programs.Tiers` that runs the compiled loop
+    itself and reports "quick" for its first ``quick_calls`` calls (and never upgrades), so
+    that ``simulate`` runs in segments of one output interval each (``SEGMENT_S = 0``)."""
+
+    def __init__(self, loop, quick_calls):
+        from concurrent.futures import Future
+
+        self.loop, self.quick_calls, self.calls, self.steps = loop, quick_calls, 0, []
+        self.quick, self.optimized = Future(), None
+        self.quick.set_result(None)
+        self.quick_compile_s, self.quick_run_s = float("inf"), 0.0
+
+    def optimized_ready(self):
+        return self.calls >= self.quick_calls
+
+    def upgrade(self):
+        pass
+
+    def __call__(self, *args):
+        self.calls += 1
+        self.steps.append(int(args[-1]))
+        return self.loop(*args)
+
+
+def _kicked_pendulum():
+    import jfvbeam as jf
+    from jfvbeam.timefunctions import table
+
+    sec = jf.Section.from_constants(1e7, 1e6, 1e6, 1e3, 1e3, 1e3,
+                                    mass=jf.MassProperties(0.8, (0.0, 0.0), np.diag([2e-4, 1e-4, 1e-4])))
+    b = jf.ModelBuilder()
+    arm = b.add_beam_line("arm", (0, 0, 0), (0.9, 0, 0.3), 3, sec)
+    b.add_revolute_hinge("pivot", arm[0], None, axis=(0, 1, 0))
+    b.add_body(arm[-1], 0.3, inertia=np.diag([1e-3, 2e-3, 2e-3]))
+    b.set_gravity((0, 0, -9.81))
+    b.add_force(arm[-1], (0.0, 0.0, 1e4), time_function=table((0.0, 0.03, 0.031, 1.0), (0.0, 0.0, 1.0, 1.0)))
+    return b.build()
+
+
+@pytest.mark.parametrize("case", ["runs", "fails"])
+def test_a_run_in_segments_is_the_uninterrupted_run(case, monkeypatch):
+    """simulate's segments (dynamic._run_loop) continue one another as restarts do: the
+    same history, status and counters as one call, here with a last interval shorter than
+    ``save_every`` (61 steps, outputs every 4) or a run that fails part-way."""
+    import jfvbeam as jf
+    from jfvbeam.analyses import dynamic
+    from test_programs import pendulum
+
+    kw = dict(save_every=4, raise_on_failure=False)
+    if case == "runs":
+        model, params = pendulum()
+    else:  # a tip force of 10 kN from t = 0.031 s, Newton at most 3 iterations, no step cut
+        model, params = _kicked_pendulum()
+        kw.update(newton_options=jf.NewtonOptions(max_iter=3, jacobian_reuse=1), max_cuts=0)
+    ref = jf.simulate(model, params, 0.061, 1e-3, **kw)
+    if case == "fails":
+        assert ref.status == jf.Status.MAX_ITERATIONS and ref.steps == 30
+    loop = next(f for k, f in model._cache.items() if isinstance(k, tuple) and k[0] == "dynamic")[1]
+    fake = _Segmented(loop, quick_calls=6)
+    monkeypatch.setattr(loop, "tiers", lambda *a: fake, raising=False)
+    monkeypatch.setattr(dynamic, "SEGMENT_S", 0.0)
+    sim = jf.simulate(model, params, 0.061, 1e-3, **kw)
+    assert fake.calls > 2 and fake.steps[1:fake.quick_calls] == [4] * (min(fake.calls, fake.quick_calls) - 1)
+    for name in ("time", "position", "rotation", "velocity", "angular_velocity", "section_force", "section_moment",
+                 "reactions", "kinetic_energy", "strain_energy", "potential_energy", "violation", "iterations"):
+        np.testing.assert_array_equal(getattr(sim, name), getattr(ref, name), err_msg=name)
+    assert (sim.status, sim.steps, sim.cuts, sim.jacobians) == (ref.status, ref.steps, ref.cuts, ref.jacobians)
