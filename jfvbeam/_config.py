@@ -14,7 +14,7 @@ for bit at every optimisation level and on every x86-64 CPU with AVX (numpy's to
 element kernels of a 10^4-element chain (``benchmarks/README.md``, "Tiered time loops").
 
 It lets the time loop be *tiered* (:func:`tiered`, :class:`jfvbeam.programs.Tiers`): a new
-loop is compiled at level 0 first (the windmill's in 2-2.5 s instead of 4.5-6 s, its steps
+loop is compiled at level 0 first (the windmill's in 2-3 s instead of 4.5-6 s, its steps
 2-4x slower), and its optimised code is compiled in the background once the run time spent
 on the quick code reaches that compile time; ``simulate`` switches to it between segments
 of a run, changing no bit.  ``JFVBEAM_TIERED=0`` compiles the optimised loop at once (the

@@ -273,6 +273,8 @@ class Tiers:
 
     def _compile_optimized(self):
         exe = self._lowered.compile(compiler_options=_config.options())
+        if self.quick is None or self.quick.done():
+            self._lowered = None  # no compilation of it is left
         if self._marker is not None:
             try:
                 pathlib.Path(self._marker).touch()
