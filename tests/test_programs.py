@@ -8,8 +8,9 @@ import jfvbeam as jf
 from jfvbeam import _config, programs
 
 
-def pendulum(stiff=1e7):
-    """A 3-element arm, hinged to the ground, with a body at its tip, under gravity."""
+def pendulum(stiff=1e7, kick=None):
+    """A 3-element arm, hinged to the ground, with a body at its tip, under gravity;
+    ``kick`` (N, s): a vertical tip force switched on at that time."""
     sec = jf.Section.from_constants(stiff, 1e6, 1e6, 1e3, 1e3, 1e3,
                                     mass=jf.MassProperties(0.8, (0.0, 0.0), np.diag([2e-4, 1e-4, 1e-4])))
     b = jf.ModelBuilder()
@@ -17,6 +18,11 @@ def pendulum(stiff=1e7):
     b.add_revolute_hinge("pivot", arm[0], None, axis=(0, 1, 0))
     b.add_body(arm[-1], 0.3, inertia=np.diag([1e-3, 2e-3, 2e-3]))
     b.set_gravity((0, 0, -9.81))
+    if kick is not None:
+        from jfvbeam.timefunctions import table
+
+        force, t = kick
+        b.add_force(arm[-1], (0.0, 0.0, force), time_function=table((0.0, t - 1e-3, t, t + 1.0), (0.0, 0.0, 1.0, 1.0)))
     return b.build()
 
 

@@ -122,21 +122,6 @@ class _Segmented:
         return self.loop(*args)
 
 
-def _kicked_pendulum():
-    import jfvbeam as jf
-    from jfvbeam.timefunctions import table
-
-    sec = jf.Section.from_constants(1e7, 1e6, 1e6, 1e3, 1e3, 1e3,
-                                    mass=jf.MassProperties(0.8, (0.0, 0.0), np.diag([2e-4, 1e-4, 1e-4])))
-    b = jf.ModelBuilder()
-    arm = b.add_beam_line("arm", (0, 0, 0), (0.9, 0, 0.3), 3, sec)
-    b.add_revolute_hinge("pivot", arm[0], None, axis=(0, 1, 0))
-    b.add_body(arm[-1], 0.3, inertia=np.diag([1e-3, 2e-3, 2e-3]))
-    b.set_gravity((0, 0, -9.81))
-    b.add_force(arm[-1], (0.0, 0.0, 1e4), time_function=table((0.0, 0.03, 0.031, 1.0), (0.0, 0.0, 1.0, 1.0)))
-    return b.build()
-
-
 @pytest.mark.parametrize("case", ["runs", "fails"])
 def test_a_run_in_segments_is_the_uninterrupted_run(case, monkeypatch):
     """simulate's segments (dynamic._run_loop) continue one another as restarts do: the
@@ -150,7 +135,7 @@ def test_a_run_in_segments_is_the_uninterrupted_run(case, monkeypatch):
     if case == "runs":
         model, params = pendulum()
     else:  # a tip force of 10 kN from t = 0.031 s, Newton at most 3 iterations, no step cut
-        model, params = _kicked_pendulum()
+        model, params = pendulum(kick=(1e4, 0.031))
         kw.update(newton_options=jf.NewtonOptions(max_iter=3, jacobian_reuse=1), max_cuts=0)
     ref = jf.simulate(model, params, 0.061, 1e-3, **kw)
     if case == "fails":
