@@ -309,14 +309,15 @@ def optimise():
         t.optimized.result()
 
 
-def jit(model, name, fn, once=False, tiered=False):
+def jit(model, name, fn, once=False, tiered=False, disk=True):
     """``fn`` (a pure function of arrays, closing over ``model`` and the static options in
     ``name``) compiled like :func:`_config.jit` (``once`` as there), its lowered program
     kept on disk under the key described in the module docstring.  ``name`` must name
     everything static that ``fn`` closes over besides ``model``.
 
     ``tiered`` (where :func:`_config.tiered`): each signature is a :class:`Tiers`, returned
-    by the program's ``tiers(*args)``; calls run its best executable ready."""
+    by the program's ``tiers(*args)``; calls run its best executable ready.  ``disk=False``:
+    never on disk (a program with a host callback, which cannot be exported)."""
     plain = _config.jit(fn, once=once)
     programs, ahead, called, tier = {}, {}, set(), {}
     tiered = tiered and _config.tiered()
@@ -326,7 +327,7 @@ def jit(model, name, fn, once=False, tiered=False):
         return leaves, treedef, (treedef, tuple(str(jax.typeof(x)) for x in leaves))
 
     def program(leaves, treedef, sig):
-        if directory() is None:
+        if directory() is None or not disk:
             return None
         if sig not in programs:
             programs[sig] = _exported(model, name, fn, leaves, treedef, once)

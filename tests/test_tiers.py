@@ -150,3 +150,23 @@ def test_a_run_in_segments_is_the_uninterrupted_run(case, monkeypatch):
                  "reactions", "kinetic_energy", "strain_energy", "potential_energy", "violation", "iterations"):
         np.testing.assert_array_equal(getattr(sim, name), getattr(ref, name), err_msg=name)
     assert (sim.status, sim.steps, sim.cuts, sim.jacobians) == (ref.status, ref.steps, ref.cuts, ref.jacobians)
+
+
+def test_the_progress_bar_spans_the_segments(monkeypatch, capsys):
+    """In segments, the progress bar counts the run's output intervals, not the segment's:
+    the same bar as the single call."""
+    import jfvbeam as jf
+    from jfvbeam.analyses import dynamic
+    from test_programs import pendulum
+
+    model, params = pendulum()
+    run = lambda: jf.simulate(model, params, 0.061, 1e-3, save_every=4, progress=True)  # noqa: E731
+    run()
+    single = capsys.readouterr().err
+    loop = next(f for k, f in model._cache.items() if isinstance(k, tuple) and k[0] == "dynamic")[1]
+    fake = _Segmented(loop, quick_calls=6)
+    monkeypatch.setattr(loop, "tiers", lambda *a: fake, raising=False)
+    monkeypatch.setattr(dynamic, "SEGMENT_S", 0.0)
+    run()
+    assert fake.calls > 2
+    assert capsys.readouterr().err == single and single.count("\n") == 1 and "100.0%" in single

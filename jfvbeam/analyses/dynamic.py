@@ -30,7 +30,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from .. import _config, assembly, banded, gather, integrators, programs, small, timefunctions, traced
+from .. import assembly, banded, gather, integrators, programs, small, timefunctions, traced
 from ..elements import aero, beam3, inertia, joints, loads
 from ..errors import SolverError, Status
 from ..implicit import implicit_root, least_squares
@@ -697,12 +697,19 @@ def _build_run(model: Model, kind: str, opts: NewtonOptions, save_every: int, n_
     return run
 
 
+# (output intervals before the loop's call, the run's output intervals): set by _run_loop
+# for each call, so that the progress bar of a run in segments spans the whole run
+_progress_span = [0, None]
+
+
 def _progress(k, n, t, status):
     import sys
 
     k, n = int(k), int(n)
-    if k > n:  # output intervals of the bucket past the run's end
+    if k > n:  # output intervals of the bucket past the call's end
         return
+    if _progress_span[1] is not None:
+        k, n = k + _progress_span[0], _progress_span[1]
     if k == n or k % max(1, n // 50) == 0:
         bar = "#" * int(40 * k / n)
         sys.stderr.write(f"\r[{bar:<40}] {100 * k / n:5.1f}%  t = {float(t):.4g} s")
@@ -1055,11 +1062,12 @@ def _run_loop(loop, params, carry0, tail, save_every):
     the same in segments that continue one another as restarts do (bit for bit the
     uninterrupted run), switching to the optimised executable as soon as it is ready:
     ``(final carry, outputs)``, the outputs of the valid intervals only."""
+    h, rho, k0, tol, n = tail
+    n, k0 = int(n), int(k0)
+    _progress_span[:] = [0, -(-n // save_every)]
     tiers = loop.tiers(params, carry0, *tail) if hasattr(loop, "tiers") else None
     if tiers is None or tiers.optimized_ready():
         return loop(params, carry0, *tail)
-    h, rho, k0, tol, n = tail
-    n, k0 = int(n), int(k0)
     pieces, carry, done, rate = [], carry0, 0, None
     while True:
         optimized = tiers.optimized_ready()
@@ -1072,6 +1080,7 @@ def _run_loop(loop, params, carry0, tail, save_every):
         seg = min(seg, n - done)
         if not optimized:
             tiers.quick.result()  # compiled (the rate counts the run alone)
+        _progress_span[0] = done // save_every
         t = time.perf_counter()
         carry, outs = jax.block_until_ready(tiers(params, carry, h, rho, np.int32(k0 + done), tol, np.int32(seg)))
         if not optimized:
@@ -1171,7 +1180,7 @@ def simulate(model: Model, params: Params, t_end: float, dt: float, *, integrato
     def build(mv):
         go = _runner(mv, integrator, newton_options, int(save_every), n_out_b, n_out_b * int(save_every),
                      int(max_cuts), bool(progress), False, error_control=control)
-        return init, _config.jit(go.resume) if progress else programs.jit(mv, key, go.resume, tiered=True)
+        return init, programs.jit(mv, key, go.resume, tiered=True, disk=not progress)  # a callback: not on disk
 
     fns = model.cached(key, build)
     tol = np.float64(error_tol if control else np.inf)  # numpy scalars: no eager conversion programs
