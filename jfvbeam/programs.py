@@ -17,18 +17,17 @@ values are arguments, never part of the key.  A program that cannot be exported 
 callback) or a model field of an unknown type falls back to plain :func:`_config.jit`;
 so does an unreadable file, which is then written anew.
 
-A program's ``prefetch(*args)`` (arrays or ``jax.ShapeDtypeStruct`` leaves) traces and
-lowers it at once and compiles it in a background thread (XLA releases the GIL): ``simulate``
-prefetches a new time loop from the shapes of its consistent start, then traces, compiles and
-runs the start while XLA compiles the loop (``benchmarks/README.md``, "the loop compiled
-while the start runs").
-
 A *tiered* program (``jit(..., tiered=True)``, the time loop) keeps, per signature, a
-:class:`Tiers`: an executable compiled at XLA's backend optimisation level 0 first, and the
-optimised one, compiled in the background on request (``simulate`` asks once the time run
-on the quick one reaches its compile time) and written to the compilation cache with a
-marker beside the program's file, so that a new process compiles (reads) the optimised one
-at once.  With :mod:`jfvbeam._config`'s ISA cap both give the same bits.
+:class:`Tiers`: where :func:`_config.tiered`, an executable compiled at XLA's backend
+optimisation level 0 first, and the optimised one, compiled in the background on request
+(``simulate`` asks once the time run on the quick one reaches its compile time) and written
+to the compilation cache with a marker beside the program's file, so that a new process
+compiles (reads) the optimised one at once; elsewhere the optimised one alone.  With
+:mod:`jfvbeam._config`'s ISA cap both give the same bits.  Its ``prefetch(*args)`` (arrays
+or ``jax.ShapeDtypeStruct`` leaves) traces and lowers it at once and compiles it in a
+background thread (XLA releases the GIL): ``simulate`` prefetches a new time loop from the
+shapes of its consistent start, then traces, compiles and runs the start while XLA compiles
+the loop (``benchmarks/README.md``, "the loop compiled while the start runs").
 
 Stored in ``<cache dir>/programs`` (``JFVBEAM_CACHE_DIR``, default
 ``~/.cache/jfvbeam/jax``), a file of 0.1-1 MB per model and program; off, like the
@@ -212,16 +211,7 @@ def _exported(model, name, fn, leaves, treedef, once):
     def run(leaves):
         return jax.tree_util.tree_unflatten(out_tree, compiled(*leaves))
 
-    def ahead(leaves):  # lowered now; the returned function compiles it
-        lowered = compiled.lower(*leaves)
-
-        def finish():
-            exe = lowered.compile()
-            return lambda *args: jax.tree_util.tree_unflatten(out_tree, exe(*jax.tree_util.tree_leaves(args)))
-
-        return finish
-
-    run._cache_size, run.ahead = compiled._cache_size, ahead
+    run._cache_size = compiled._cache_size
     run.lower = lambda leaves: jax.jit(exported.call).lower(*leaves)  # options given at compile
     run.invoke = lambda exe, args: jax.tree_util.tree_unflatten(out_tree, exe(*jax.tree_util.tree_leaves(args)))
     run.marker = path + ".optimized"  # written once the optimised executable was compiled
@@ -245,8 +235,9 @@ def _background(fn, lane="compile"):
 
 class Tiers:
     """One argument signature of a tiered program (:func:`jit` with ``tiered=True``): a
-    quick executable, compiled first at XLA's backend optimisation level 0, and the
-    optimised one, compiled in the background on :meth:`upgrade` and used once it is ready.
+    quick executable, compiled first at XLA's backend optimisation level 0 (``quick_first``),
+    and the optimised one, compiled in the background on :meth:`upgrade` (at once without
+    ``quick_first``) and used once it is ready.
     With :func:`_config.tiered` their results are bit for bit the same, so a caller may
     switch between them at any point (``simulate`` does, between segments of a run).
 
@@ -255,15 +246,15 @@ class Tiers:
     ``quick_compile_s``: the quick compilation's seconds; ``quick_run_s``: seconds the
     caller spent running the quick executable (``simulate`` adds them up)."""
 
-    def __init__(self, lowered, invoke, marker):
+    def __init__(self, lowered, invoke, marker, quick_first=True):
         _live.add(self)
         self._lowered, self._invoke, self._marker = lowered, invoke, marker
         self.quick_compile_s, self.quick_run_s = None, 0.0
         self.quick = self.optimized = None
-        if marker is not None and os.path.exists(marker):
-            self.upgrade()
-        else:
+        if quick_first and not (marker is not None and os.path.exists(marker)):
             self.quick = _background(self._compile_quick)
+        else:  # needed now: not behind the optimised executables of other programs
+            self.optimized = _background(self._compile_optimized)
 
     def _compile_quick(self):
         t = time.perf_counter()
@@ -315,12 +306,13 @@ def jit(model, name, fn, once=False, tiered=False, disk=True):
     kept on disk under the key described in the module docstring.  ``name`` must name
     everything static that ``fn`` closes over besides ``model``.
 
-    ``tiered`` (where :func:`_config.tiered`): each signature is a :class:`Tiers`, returned
-    by the program's ``tiers(*args)``; calls run its best executable ready.  ``disk=False``:
-    never on disk (a program with a host callback, which cannot be exported)."""
+    ``tiered``: each signature is a :class:`Tiers` (a quick executable first where
+    :func:`_config.tiered`), returned by the program's ``tiers(*args)``, which its
+    ``prefetch(*args)`` creates; calls run its best executable ready.  ``disk=False``: never
+    on disk (a program with a host callback, which cannot be exported)."""
     plain = _config.jit(fn, once=once)
-    programs, ahead, called, tier = {}, {}, set(), {}
-    tiered = tiered and _config.tiered()
+    programs, tier = {}, {}
+    quick_first = tiered and _config.tiered()
 
     def signature(args):
         leaves, treedef = jax.tree_util.tree_flatten(args)
@@ -334,44 +326,28 @@ def jit(model, name, fn, once=False, tiered=False, disk=True):
         return programs[sig]
 
     def tiers(*args):
-        """The :class:`Tiers` of ``args``' signature (created, its quick compilation
-        started, on first use); ``None`` for an untiered program."""
-        if not tiered:
-            return None
+        """The :class:`Tiers` of ``args``' signature (arrays or ``jax.ShapeDtypeStruct``
+        leaves): traced and lowered now, compiled in the background, on first use."""
         leaves, treedef, sig = signature(args)
         if sig not in tier:
             run = program(leaves, treedef, sig)
             if run is None:
-                tier[sig] = Tiers(jax.jit(fn).lower(*args), lambda exe, a: exe(*a), None)
+                tier[sig] = Tiers(jax.jit(fn).lower(*args), lambda exe, a: exe(*a), None, quick_first)
             else:
-                tier[sig] = Tiers(run.lower(leaves), run.invoke, run.marker)
+                tier[sig] = Tiers(run.lower(leaves), run.invoke, run.marker, quick_first)
         return tier[sig]
 
     def call(*args):
-        leaves, treedef, sig = signature(args)
-        called.add(sig)
         if tiered:
             return tiers(*args)(*args)
-        if sig in ahead:
-            return ahead[sig].result()(*args)
+        leaves, treedef, sig = signature(args)
         run = program(leaves, treedef, sig)
         return plain(*args) if run is None else run(leaves)
 
-    def prefetch(*args):
-        """Trace and lower the program for ``args`` (arrays or ``jax.ShapeDtypeStruct``
-        leaves) now, and compile it in the background; a later call of that signature waits
-        for it.  Nothing happens for a signature already called or prefetched."""
-        if tiered:
-            tiers(*args)
-            return
-        leaves, treedef, sig = signature(args)
-        if sig in called or sig in ahead:
-            return
-        run = program(leaves, treedef, sig)
-        ahead[sig] = _background(plain.lower(*args).compile if run is None else run.ahead(leaves))
-
-    call.lower, call.prefetch, call.tiers = plain.lower, prefetch, tiers  # the traced program, as jax.jit's (probes, tests)
+    call.lower = plain.lower  # the traced program, as jax.jit's (probes, tests)
+    if tiered:
+        call.tiers = call.prefetch = tiers
     # compiled programs, as jax.jit's (tests count compilations)
-    call._cache_size = lambda: plain._cache_size() + len(ahead) + len(tier) + sum(
+    call._cache_size = lambda: plain._cache_size() + len(tier) + sum(
         f._cache_size() for f in programs.values() if f is not None)
     return call

@@ -1065,9 +1065,9 @@ def _run_loop(loop, params, carry0, tail, save_every):
     h, rho, k0, tol, n = tail
     n, k0 = int(n), int(k0)
     _progress_span[:] = [0, -(-n // save_every)]
-    tiers = loop.tiers(params, carry0, *tail) if hasattr(loop, "tiers") else None
-    if tiers is None or tiers.optimized_ready():
-        return loop(params, carry0, *tail)
+    tiers = loop.tiers(params, carry0, *tail)
+    if tiers.optimized_ready():
+        return tiers(params, carry0, *tail)
     pieces, carry, done, rate = [], carry0, 0, None
     while True:
         optimized = tiers.optimized_ready()
@@ -1188,8 +1188,8 @@ def simulate(model: Model, params: Params, t_end: float, dt: float, *, integrato
     tail = (np.float64(dt), np.float64(rho_inf), np.int32(k0), tol, np.int32(n_steps))
     if restart is None:
         st0 = initial_state(params) if state is None else state._replace(loads=initial_state(params).loads)
-        if hasattr(fns[1], "prefetch"):  # a new loop compiles while the consistent start traces and runs
-            fns[1].prefetch(params, _carry_shape(model, integrator, params, st0, np.float64(dt), kept), *tail)
+        # a new loop compiles while the consistent start traces and runs
+        fns[1].prefetch(params, _carry_shape(model, integrator, params, st0, np.float64(dt), kept), *tail)
         carry0 = fns[0](params, st0, np.float64(dt))
     else:
         carry0 = restart.carry
