@@ -587,13 +587,17 @@ def step_breakdown(Ns, k_target_s=0.3):
 
             pieces["equilibrated_lu"] = lu
             row = dict(N=n, unknowns=int(len(free)))
-            # the consistent initial accelerations of every simulate call: least squares (SVD) on the free block
-            A0 = J[jnp.ix_(free, free)]
-            ls = jax.jit(lambda A, b: jnp.linalg.lstsq(A, b, rcond=1e-12)[0])
-            jax.block_until_ready(ls(A0[:2, :2], jnp.ones(2)))
-            t = time.perf_counter()
-            jax.block_until_ready(ls(A0, jnp.ones(A0.shape[0])))
-            row["initial_lstsq_s_first_call"] = time.perf_counter() - t
+            # the consistent start of every simulate call (initial accelerations and multipliers:
+            # dense least squares, or a banded LU from dynamic.START_BANDED_MIN free unknowns),
+            # its program alone, best of 3 after a first call
+            start = jax.jit(lambda p: dyn._initial(model, "ms", p, initial_state(p))[1].a)
+            jax.block_until_ready(start(params))
+            ts = []
+            for _ in range(3):
+                t = time.perf_counter()
+                jax.block_until_ready(start(params))
+                ts.append(time.perf_counter() - t)
+            row["consistent_start_ms"] = 1e3 * min(ts)
             for name, fn in pieces.items():
                 f1 = loop(fn, 1)
                 jax.block_until_ready(f1(z0))
@@ -611,8 +615,8 @@ def step_breakdown(Ns, k_target_s=0.3):
                 row[name + "_ms"] = 1e3 * float(np.median(ts))
             out.append(row)
             print(f"  P5 N={n}: residual+Jacobian {row['residual_and_jacobian_ms']:.3g} ms, residual "
-                  f"{row['residual_ms']:.3g} ms, equilibrated LU {row['equilibrated_lu_ms']:.3g} ms, initial lstsq "
-                  f"{row['initial_lstsq_s_first_call']:.3g} s (one call, incl. its compilation)", flush=True)
+                  f"{row['residual_ms']:.3g} ms, equilibrated LU {row['equilibrated_lu_ms']:.3g} ms, consistent start "
+                  f"{row['consistent_start_ms']:.3g} ms (once per call)", flush=True)
         except Exception as e:
             out.append(dict(N=n, error=repr(e)))
     return out
@@ -762,9 +766,9 @@ def print_tables(res):
         table("Where a P5 step goes (pieces timed alone inside jit; a step = ~1 Jacobian + LU and ~2 residuals "
               "with the default modified Newton)",
               ["N", "free unknowns", "residual+Jacobian ms", "residual ms", "gather + equilibrate + LU ms",
-               "initial lstsq s (once per call)", "P5 wall ms/step"],
+               "consistent start ms (once per call)", "P5 wall ms/step"],
               [[r["N"], r.get("unknowns"), fmt(r.get("residual_and_jacobian_ms")), fmt(r.get("residual_ms")),
-                fmt(r.get("equilibrated_lu_ms")), fmt(r.get("initial_lstsq_s_first_call")),
+                fmt(r.get("equilibrated_lu_ms")), fmt(r.get("consistent_start_ms")),
                 fmt(p5.get(r["N"], {}).get("ms_per_step"))]
                for r in res["step_breakdown"]])
     if res.get("P6"):

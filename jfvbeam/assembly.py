@@ -237,6 +237,23 @@ def residual_and_jacobian(terms, z, plan=None, batched_from: int = BATCHED_MIN_E
     size, size) of its free-free part.  Terms of at least ``batched_from`` elements with an
     element-last kernel take it."""
     n = z.shape[0]
+    outs, blocks, auxs = element_jacobians(terms, z, batched_from)
+    r = _sum_terms(terms, outs, n)
+    J = assemble(n, blocks, plan)
+    return (r, J, auxs, outs) if with_outs else (r, J, auxs)
+
+
+def assemble(n, blocks, plan=None):
+    """The Jacobian of :class:`ElementJacobians` ``blocks``: dense (n, n), or with a
+    :class:`~jfvbeam.banded.BandedPlan` the bands of its free-free part."""
+    if plan is not None:
+        return banded.assemble(plan, blocks)
+    return _dense(n, blocks) if blocks else jnp.zeros((n, n))
+
+
+def element_jacobians(terms, z, batched_from: int = BATCHED_MIN_ELEMENTS):
+    """Element residuals (E, k), :class:`ElementJacobians` and aux outputs of ``terms`` at
+    ``z`` (:func:`residual_and_jacobian` before assembly)."""
     outs, auxs, blocks = [], [], []
     for t in terms:
 
@@ -255,9 +272,4 @@ def residual_and_jacobian(terms, z, plan=None, batched_from: int = BATCHED_MIN_E
         outs.append(out)
         blocks.append(Je)
         auxs.append(aux)
-    r = _sum_terms(terms, outs, n)
-    if plan is not None:
-        J = banded.assemble(plan, blocks)
-    else:
-        J = _dense(n, blocks) if blocks else jnp.zeros((n, n))
-    return (r, J, auxs, outs) if with_outs else (r, J, auxs)
+    return outs, blocks, auxs

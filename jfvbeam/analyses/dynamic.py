@@ -48,6 +48,16 @@ __all__ = ["simulate", "Simulation"]
 # benchmarks/probes/step_ab.py element_last; benchmarks/README.md, "P5 / P6: the
 # element-last kernel in the time loop").
 STEP_BATCHED_MIN_ELEMENTS = 1
+# The banded consistent start (_banded_start) falls back to the dense least squares where
+# a block inverse or a border pivot ratio exceeds START_SINGULAR (after equilibration) or
+# the equations' residual at its solution exceeds START_RESIDUAL of their terms
+START_SINGULAR = 1e12
+START_RESIDUAL = 1e-8
+# ... taken from this many free unknowns where the model's Jacobian is banded (the dense
+# least squares: ~0.03 s at 400 unknowns, 0.3 s at 768, 20 s at 3 072), with the dense
+# fallback up to START_DENSE_MAX free unknowns
+START_BANDED_MIN = 400
+START_DENSE_MAX = 6000
 # A step's outcome (the new carry or the failed one) is chosen by one ``lax.cond`` instead of
 # a select per carry array: run time level, first call 0.4-1.2 s shorter on P3 / P4 / P6
 # (benchmarks/probes/step_ab.py select_cond, session 11)
@@ -745,8 +755,50 @@ def _massless_rows(model: Model, params: Params, st: State, J, rhs):
     return J, rhs
 
 
+def _start_plan(model: Model, kind: str):
+    """The banded plan of the consistent start (:func:`_banded_start`), or ``None``: the
+    dense least squares (small models, generalised-alpha's massless rows)."""
+    if kind == "galpha" or len(model.free_dofs) < START_BANDED_MIN:
+        return None
+    return banded.choose(model)
+
+
+def _banded_solution(terms, r0, J, dead, free, nz, plan):
+    """``(sol, ok)``: the consistent start's free unknowns by the banded LU of its (affine)
+    equations (residual ``r0`` (nz,) at zero, bands ``J``), and whether that LU is sound:
+    finite, no diagonal block inverse and no border pivot ratio beyond
+    :data:`START_SINGULAR` (after equilibration), and the equations' residual at ``sol``
+    within :data:`START_RESIDUAL` of their terms."""
+    r0 = r0[free]
+    f = banded.factor(J)
+    sol = banded.solve_free(plan, f, -r0)
+    r1 = (assembly.residual(terms, jnp.zeros(nz).at[free].set(sol), batched_from=1)[0] + dead)[free]
+    scale = jnp.maximum(jnp.max(jnp.abs(r0)), jnp.max(jnp.abs(r1 - r0)))
+    inner = f.inner if isinstance(f, banded.BorderedLU) else f
+    ok = (jnp.all(jnp.isfinite(sol)) & (jnp.max(jnp.abs(inner.inv)) < START_SINGULAR)
+          & (jnp.max(jnp.abs(r1)) <= START_RESIDUAL * jnp.maximum(scale, 1e-300)))
+    if isinstance(f, banded.BorderedLU):
+        u = jnp.abs(jnp.diagonal(f.schur[0]))
+        ok = ok & (jnp.min(u) * START_SINGULAR > jnp.max(u))
+    return sol, ok
+
+
+def _banded_start(terms, r0, J, dead, free, nz, plan, dense_start):
+    """The consistent start of a large model: :func:`_banded_solution`, ``O(n)`` like a
+    time step instead of the dense least squares' ``O(n^3)`` (P5 with 256 elements: 20 s
+    per call).  Where that LU is not sound (a dof without mass or constraint, redundant
+    constraints), the dense minimum-norm least squares (``dense_start``) instead, up to
+    :data:`START_DENSE_MAX` free unknowns; beyond, a non-finite start (the run stops at
+    its first step)."""
+    sol, ok = _banded_solution(terms, r0, J, dead, free, nz, plan)
+    if len(free) > START_DENSE_MAX:  # no dense fallback: its matrix alone would take > 0.3 GB
+        return jnp.where(ok, sol, jnp.nan)
+    return jax.lax.cond(ok, lambda: sol, dense_start)
+
+
 def _initial(model: Model, kind: str, params: Params, st: State):
-    """Consistent initial accelerations and multipliers (least squares over free dofs)."""
+    """Consistent initial accelerations and multipliers: least squares over free dofs, or
+    on large models a banded LU (:func:`_banded_start`)."""
     N, nz = model.n_nodes, model.n_unknowns
     v0 = params.nodes.velocity
     w0 = params.nodes.angular_velocity
@@ -756,16 +808,23 @@ def _initial(model: Model, kind: str, params: Params, st: State):
     lp = load_amplitudes(model, params, jnp.zeros(()))
     terms = _terms(ctx, model, params, st, zero_hist, lp, derive(model, params))
     dead = assembly.dead_load_vector(model, lp, nz)
-    y0 = jnp.zeros(nz)
-    r, J, _ = assembly.residual_and_jacobian(terms, y0)
-    r = r + dead
     free = model.free_dofs
-    rhs = -r
-    if kind == "galpha":  # its algorithmic accelerations need those of massless dofs too
-        J, rhs = _massless_rows(model, params, st, J, rhs)
-    A = J[jnp.ix_(free, free)]
-    dr, dc = equilibrate(A)
-    sol = least_squares(A * dr[:, None] * dc[None, :], dr * rhs[free]) * dc
+
+    plan = _start_plan(model, kind)
+    outs, blocks, _ = assembly.element_jacobians(terms, jnp.zeros(nz))
+    r = assembly._sum_terms(terms, outs, nz) + dead
+
+    def dense_start():
+        J = assembly.assemble(nz, blocks)
+        rhs = -r
+        if kind == "galpha":  # its algorithmic accelerations need those of massless dofs too
+            J, rhs = _massless_rows(model, params, st, J, rhs)
+        A = J[jnp.ix_(free, free)]
+        dr, dc = equilibrate(A)
+        return least_squares(A * dr[:, None] * dc[None, :], dr * rhs[free]) * dc
+
+    sol = dense_start() if plan is None else _banded_start(terms, r, assembly.assemble(nz, blocks, plan), dead, free,
+                                                                nz, plan, dense_start)
     y = jnp.zeros(nz).at[free].set(sol)
     acc = y[: 6 * N].reshape(N, 6)
     hist = integrators.initial_history(v0, w0, acc[:, :3], acc[:, 3:])
