@@ -31,7 +31,8 @@ option (:func:`jit`; the rest of the process is untouched): on the 2-core develo
 machine the windmill loop compiles in 8.0 s instead of 11.8 s, the P5 / P6 programs in
 9-11 s instead of 12-16 s, and the steps run as fast (0.17 against 0.21 s for the
 windmill's 1 s).  ``JFVBEAM_FUSION_EMITTERS=1`` keeps XLA's default (unless
-``JFVBEAM_FAST_COMPILE`` turns the emitters off process-wide).
+``JFVBEAM_FAST_COMPILE`` turns the emitters off process-wide).  They are compiled without
+XLA's YNNPACK fusions too (:data:`NO_YNN_FUSIONS`; ``JFVBEAM_YNN=1`` keeps them).
 """
 
 import functools
@@ -63,18 +64,34 @@ import jax  # noqa: E402
 jax.config.update("jax_enable_x64", True)
 
 
+# XLA's CPU offload of elementwise and reduction fusions to YNNPACK, off (empty list of
+# fusion kinds) in the library's large programs: their operands are per-node arrays of a
+# few thousand 3-vectors and 3x3 matrices, where the library call costs more than XLA's own
+# loop (P5 N=1024 12.8-12.9 against 18.4-19.6 ms per step; the elastic windmill's 2 s
+# 0.275-0.277 against 0.302-0.314 s; benchmarks/README.md, "YNNPACK fusions")
+NO_YNN_FUSIONS = {"xla_cpu_experimental_ynn_fusion_type": ""}
+
+
+def _accepted(opts):
+    try:
+        jax.jit(lambda x: x + 1.0, compiler_options=opts)(0.0)
+        return True
+    except Exception:  # an older or newer jaxlib without the option
+        return False
+
+
 @functools.lru_cache(maxsize=None)
 def compiler_options():
-    """XLA options of the library's large programs: ``{"xla_cpu_use_fusion_emitters":
-    False}`` on CPU where this jaxlib knows the option (tried once, on first use), else
-    none."""
+    """XLA options of the library's large programs on CPU: ``{"xla_cpu_use_fusion_emitters":
+    False}`` and :data:`NO_YNN_FUSIONS`, each where this jaxlib knows it (tried once, on
+    first use); none elsewhere."""
     if os.environ.get("JFVBEAM_FUSION_EMITTERS", "0") not in ("", "0") or jax.default_backend() != "cpu":
         return {}
     opts = {"xla_cpu_use_fusion_emitters": False}
-    try:
-        jax.jit(lambda x: x + 1.0, compiler_options=opts)(0.0)
-    except Exception:  # an older or newer jaxlib without the option
+    if not _accepted(opts):
         return {}
+    if os.environ.get("JFVBEAM_YNN", "0") in ("", "0") and _accepted(NO_YNN_FUSIONS):
+        opts.update(NO_YNN_FUSIONS)
     return opts
 
 

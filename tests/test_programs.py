@@ -135,3 +135,24 @@ def test_carry_shape_is_that_of_the_consistent_start():
             full = jax.eval_shape(lambda p, s, h: dynamic._initial_carry(*args[:2], p, s, h, kept), *args[2:5])
             assert jax.tree.structure(full) == jax.tree.structure(dynamic._carry_shape(*args))
             assert jax.tree.leaves(full) == jax.tree.leaves(dynamic._carry_shape(*args))
+
+
+def test_library_programs_carry_no_ynnpack_fusion():
+    """XLA offloads elementwise and reduction fusions of per-node arrays to YNNPACK, slower
+    there than its own loops (benchmarks/README.md, "YNNPACK fusions"): the library's
+    programs are compiled without (``_config.NO_YNN_FUSIONS``)."""
+    import jax
+    import jax.numpy as jnp
+
+    def per_node(R, v):  # rotate N vectors by N 3x3 matrices, as the node updates do
+        return jnp.sum(R * v[:, None, :], -1) * 2.0 - v
+
+    R, v = jnp.ones((2049, 3, 3)), jnp.ones((2049, 3))
+    plain = jax.jit(per_node).lower(R, v).compile().as_text()
+    if "__ynn_fusion" not in plain:
+        pytest.skip("this jaxlib / backend emits no YNNPACK fusion here")
+    if _config.NO_YNN_FUSIONS.items() - _config.compiler_options().items():
+        pytest.skip("this jaxlib does not take the option")
+    library = _config.jit(per_node).lower(R, v).compile().as_text()
+    assert "__ynn_fusion" not in library
+    np.testing.assert_array_equal(_config.jit(per_node)(R, v), jax.jit(per_node)(R, v))
