@@ -18,4 +18,5 @@ for n in map(int, sys.argv[1:] or ["64", "256"]):
     s = jf.simulate(model, params, 0.2, P5["dt"], save_every=10)
     dt = time.perf_counter() - t
     print(f"{jf.__file__.split('/jfvbeam/')[0]} P5 N={n}: {1e3 * dt / s.steps:.3f} ms per step ({dt:.2f} s for "
-          f"{s.steps} steps), {int(s.iterations.sum())} iterations, tip z {s.position[-1, -1, 2]:.9e}", flush=True)
+          f"{s.steps} steps), {int(s.iterations.sum())} iterations, {s.jacobians} Jacobians, "
+          f"tip z {s.position[-1, -1, 2]:.9e}", flush=True)
