@@ -34,7 +34,7 @@ def start(model, params, plan):
     """(accelerations (N, 6), multipliers) of the consistent start, ``plan`` forced."""
     def run(params):
         saved = dynamic._start_plan
-        dynamic._start_plan = lambda m, k: plan
+        dynamic._start_plan = lambda m, k, *solver: plan
         try:
             st, hist, z, _ = dynamic._initial(model, "ms", params, initial_state(params))
         finally:
@@ -82,7 +82,7 @@ def test_singular_start_falls_back_to_the_minimum_norm_solution():
         got = {}
         dynamic._banded_start = lambda terms, r0, J, dead, free, nz, plan, dense: got.setdefault(
             "r", dynamic._banded_solution(terms, r0, J, dead, free, nz, plan))[0]
-        dynamic._start_plan, saved_plan = (lambda m, k: plan), dynamic._start_plan
+        dynamic._start_plan, saved_plan = (lambda m, k, *solver: plan), dynamic._start_plan
         try:
             dynamic._initial(model, "ms", params, st)
         finally:
@@ -100,7 +100,31 @@ def test_singular_start_falls_back_to_the_minimum_norm_solution():
 def test_singular_start_beyond_the_fallback_stops_the_run(monkeypatch):
     (model, params), _ = no_polar_inertia()
     plan = banded.plan(model)
-    monkeypatch.setattr(dynamic, "_start_plan", lambda m, k: plan)
+    monkeypatch.setattr(dynamic, "_start_plan", lambda m, k, *solver: plan)
     monkeypatch.setattr(dynamic, "START_DENSE_MAX", 0)
     with pytest.raises(jf.SolverError, match="t = 0"):
         jf.simulate(model, params, 0.01, 1e-3)
+
+
+def test_the_start_follows_the_runs_linear_solver(monkeypatch):
+    """``NewtonOptions.linear_solver`` decides the start's path too: "banded" takes the LU
+    on a small model, "dense" the least squares; both starts, and so both runs, agree."""
+    import inspect
+
+    from jfvbeam import programs
+
+    model, params = spinning(SCENES["chain"])
+    assert len(model.free_dofs) < dynamic.START_BANDED_MIN
+    assert dynamic._start_plan(model, "ms") is None and dynamic._start_plan(model, "ms", "dense") is None
+    assert dynamic._start_plan(model, "ms", "banded") is not None
+    monkeypatch.setattr(programs, "ENABLED", False)  # trace the start here: the spy below sees it
+    calls, real = [], dynamic._banded_start
+    monkeypatch.setattr(dynamic, "_banded_start", lambda *a: calls.append(1) or real(*a))
+    default = inspect.signature(jf.simulate).parameters["newton_options"].default
+    runs = {}
+    for solver in ("dense", "banded"):
+        runs[solver] = jf.simulate(model, params, 0.01, 1e-3, newton_options=default._replace(linear_solver=solver))
+        assert len(calls) == (solver == "banded")
+    a, b = runs["dense"].velocity, runs["banded"].velocity
+    assert np.abs(a[-1] - a[0]).max() > 1e-4  # the run moved
+    np.testing.assert_allclose(b, a, rtol=0, atol=1e-12 * np.abs(a).max())  # 7e-16 measured

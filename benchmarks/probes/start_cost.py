@@ -22,7 +22,7 @@ def timed(model, params, dense):
     def start(p):
         saved = D._start_plan
         if dense:
-            D._start_plan = lambda m, k: None
+            D._start_plan = lambda m, k, *solver: None
         try:
             return D._initial(model, "ms", p, initial_state(p))[1].a
         finally:

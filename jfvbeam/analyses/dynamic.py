@@ -755,12 +755,17 @@ def _massless_rows(model: Model, params: Params, st: State, J, rhs):
     return J, rhs
 
 
-def _start_plan(model: Model, kind: str):
+def _start_plan(model: Model, kind: str, linear_solver: str = "auto"):
     """The banded plan of the consistent start (:func:`_banded_start`), or ``None``: the
-    dense least squares (small models, generalised-alpha's massless rows)."""
-    if kind == "galpha" or len(model.free_dofs) < START_BANDED_MIN:
+    dense least squares (generalised-alpha's massless rows; ``linear_solver`` "dense", or
+    "auto" below :data:`START_BANDED_MIN` free unknowns).  ``linear_solver`` is the run's
+    ``NewtonOptions.linear_solver``: "banded" takes the LU at every size (its dense
+    fallback stays)."""
+    if kind == "galpha" or linear_solver == "dense":
         return None
-    return banded.choose(model)
+    if linear_solver == "auto" and len(model.free_dofs) < START_BANDED_MIN:
+        return None
+    return banded.choose(model, linear_solver)
 
 
 def _banded_solution(terms, r0, J, dead, free, nz, plan):
@@ -796,9 +801,10 @@ def _banded_start(terms, r0, J, dead, free, nz, plan, dense_start):
     return jax.lax.cond(ok, lambda: sol, dense_start)
 
 
-def _initial(model: Model, kind: str, params: Params, st: State):
+def _initial(model: Model, kind: str, params: Params, st: State, linear_solver: str = "auto"):
     """Consistent initial accelerations and multipliers: least squares over free dofs, or
-    on large models a banded LU (:func:`_banded_start`)."""
+    on large models a banded LU (:func:`_banded_start`; ``linear_solver`` as in
+    :func:`_start_plan`)."""
     N, nz = model.n_nodes, model.n_unknowns
     v0 = params.nodes.velocity
     w0 = params.nodes.angular_velocity
@@ -810,7 +816,7 @@ def _initial(model: Model, kind: str, params: Params, st: State):
     dead = assembly.dead_load_vector(model, lp, nz)
     free = model.free_dofs
 
-    plan = _start_plan(model, kind)
+    plan = _start_plan(model, kind, linear_solver)
     outs, blocks, _ = assembly.element_jacobians(terms, jnp.zeros(nz))
     r = assembly._sum_terms(terms, outs, nz) + dead
 
@@ -991,8 +997,8 @@ def _first_carry(model, st, hist, z, out0, h, kept):
                   jnp.int32(0), jnp.int32(0), jnp.zeros(()), *out0, h, jnp.int32(0), _jac_start(model, kept))
 
 
-def _initial_carry(model, integrator, params, st0, h, kept=""):
-    return _first_carry(model, *_initial(model, integrator, params, st0), h, kept)
+def _initial_carry(model, integrator, params, st0, h, kept="", linear_solver="auto"):
+    return _first_carry(model, *_initial(model, integrator, params, st0, linear_solver), h, kept)
 
 
 def _carry_shape(model, integrator, params, st0, h, kept=""):
@@ -1073,7 +1079,8 @@ def _runner(model, integrator, newton_options, save_every, n_out, n_steps, max_c
     kept = kept_factorization(model, newton_options)
 
     def go(params, st0, h, rho):
-        return run(params, _initial_carry(model, integrator, params, st0, h, kept), h, rho)
+        return run(params, _initial_carry(model, integrator, params, st0, h, kept, newton_options.linear_solver),
+                   h, rho)
 
     go.resume = run  # (params, carry, h, rho, k0): continue from a saved carry
     return go
@@ -1181,7 +1188,8 @@ def simulate(model: Model, params: Params, t_end: float, dt: float, *, integrato
     over the model size, rotation parameters); after reused factors, the update (with the
     multipliers over the force scale) times theta / (1 - theta), theta its contraction
     (``benchmarks/README.md``, "the Jacobian kept across steps"; MBDyn's P5 / P6 decks stop
-    at 1e-4 N).  On a
+    at 1e-4 N).  ``linear_solver`` decides the consistent start's solve too ("auto": a
+    banded LU from 400 free unknowns, else the dense least squares).  On a
     Newton failure the step is halved up to ``max_cuts`` times; then :class:`SolverError`
     states the time and step (or, with ``raise_on_failure=False``, the partial history is
     returned).
@@ -1232,9 +1240,10 @@ def simulate(model: Model, params: Params, t_end: float, dt: float, *, integrato
     # once per model and integrator whatever the run's length, and the stepping loop
     kept = kept_factorization(model, newton_options)
     # (kept on disk as lowered programs, jfvbeam.programs, except with a progress callback)
-    init_key = ("dynamic-initial", integrator, kept)
+    solver = newton_options.linear_solver
+    init_key = ("dynamic-initial", integrator, kept, solver)
     init = model.cached(init_key, lambda mv: programs.jit(
-        mv, init_key, lambda p, s, h: _initial_carry(mv, integrator, p, s, h, kept), once=True))
+        mv, init_key, lambda p, s, h: _initial_carry(mv, integrator, p, s, h, kept, solver), once=True))
 
     def build(mv):
         go = _runner(mv, integrator, newton_options, int(save_every), n_out_b, n_out_b * int(save_every),
