@@ -22,7 +22,10 @@ A *tiered* program (``jit(..., tiered=True)``, the time loop) keeps, per signatu
 optimisation level 0 first, and the optimised one, compiled in the background on request
 (``simulate`` asks once the time run on the quick one reaches its compile time) and written
 to the compilation cache with a marker beside the program's file, so that a new process
-compiles (reads) the optimised one at once; elsewhere the optimised one alone.  With
+compiles (reads) the optimised one at once; elsewhere the optimised one alone.  The static
+solves, linearisations and buckling matrices are tiered by their own calls
+(``tiered="calls"``): their optimised code is compiled once the calls spent as long on the
+quick code as its compilation took.  With
 :mod:`jfvbeam._config`'s ISA cap both give the same bits.  Its ``prefetch(*args)`` (arrays
 or ``jax.ShapeDtypeStruct`` leaves) traces and lowers it at once and compiles it in a
 background thread (XLA releases the GIL): ``simulate`` prefetches a new time loop from the
@@ -300,6 +303,12 @@ def optimise():
         t.optimized.result()
 
 
+# A self-timed tiered program (``jit(..., tiered="calls")``) asks for its optimised
+# executable once the seconds its calls spent on the quick one reach this many times the
+# quick compilation's
+UPGRADE_AFTER = 1.0
+
+
 def jit(model, name, fn, once=False, tiered=False, disk=True):
     """``fn`` (a pure function of arrays, closing over ``model`` and the static options in
     ``name``) compiled like :func:`_config.jit` (``once`` as there), its lowered program
@@ -308,8 +317,12 @@ def jit(model, name, fn, once=False, tiered=False, disk=True):
 
     ``tiered``: each signature is a :class:`Tiers` (a quick executable first where
     :func:`_config.tiered`), returned by the program's ``tiers(*args)``, which its
-    ``prefetch(*args)`` creates; calls run its best executable ready.  ``disk=False``: never
-    on disk (a program with a host callback, which cannot be exported)."""
+    ``prefetch(*args)`` creates; calls run its best executable ready.  ``tiered="calls"``:
+    the program times its own calls on the quick executable and upgrades after
+    :data:`UPGRADE_AFTER` times its compilation (the static solves and linearisations: one
+    call, or a few, rarely pay for the optimised compile; a design loop's many do).
+    ``disk=False``: never on disk (a program with a host callback, which cannot be
+    exported)."""
     plain = _config.jit(fn, once=once)
     programs, tier = {}, {}
     quick_first = tiered and _config.tiered()
@@ -337,9 +350,23 @@ def jit(model, name, fn, once=False, tiered=False, disk=True):
                 tier[sig] = Tiers(run.lower(leaves), run.invoke, run.marker, quick_first)
         return tier[sig]
 
+    def timed(t, args):
+        """A self-timed program's call: its seconds on the quick executable add up."""
+        if t.optimized_ready():
+            return t(*args)
+        t.quick.result()  # compiled (not timed)
+        start = time.perf_counter()
+        out = jax.block_until_ready(t(*args))
+        t.quick_run_s += time.perf_counter() - start
+        if t.quick_run_s >= UPGRADE_AFTER * (t.quick_compile_s or 0.0):
+            t.upgrade()
+        return out
+
     def call(*args):
-        if tiered:
+        if tiered is True:
             return tiers(*args)(*args)
+        if tiered == "calls":
+            return timed(tiers(*args), args)
         leaves, treedef, sig = signature(args)
         run = program(leaves, treedef, sig)
         return plain(*args) if run is None else run(leaves)

@@ -198,14 +198,21 @@ def test_southwell_coefficients(clamped_blade, hinged_blade):
     (model, params), _ = clamped_blade
     r0, _ = rotating_modes(model, params, 0.0, 2)
     w0 = {lab: f * 2 * np.pi for f, lab in zip(r0.frequencies, r0.labels)}
-    om = 0.05 * w0["bending-3"]
-    r, _ = rotating_modes(model, params, om, 2)
-    w = {lab: f * 2 * np.pi for f, lab in zip(r.frequencies, r.labels)}
-    K_flap = (w["bending-3"] ** 2 - w0["bending-3"] ** 2) / om**2
-    K_lag = (w["bending-2"] ** 2 - w0["bending-2"] ** 2) / om**2 + 1.0
+    # each mode at Omega = 0.2 w0 of its own: the lag problem is the flap one with w^2 + Omega^2
+    # for w^2 and its own EI, so at equal Omega / w0 the two K agree exactly for a uniform
+    # Euler-Bernoulli blade.  (The blade's EA / EI = 1e6 makes its lowest frequencies
+    # sensitive to round-off in M and K, ~1e-6 relative: at Omega = 0.05 w0 that is ~1e-3 in
+    # K; at 0.2 w0, 16 times less.)
+    K = {}
+    for lab, lag in (("bending-3", 0.0), ("bending-2", 1.0)):
+        om = 0.2 * w0[lab]
+        r, _ = rotating_modes(model, params, om, 2)
+        w = {lb: f * 2 * np.pi for f, lb in zip(r.frequencies, r.labels)}
+        K[lab] = (w[lab] ** 2 - w0[lab] ** 2) / om**2 + lag
+    K_flap, K_lag = K["bending-3"], K["bending-2"]
     print(f"clamped: K_flap {K_flap:.6f}, K_lag {K_lag:.6f}, Rayleigh {K_rayleigh:.6f}")
     assert abs(K_flap / K_rayleigh - 1) < 5e-3  # O((Omega / w0)^2) from the mode-shape change
-    assert abs(K_lag / K_flap - 1) < 1e-3
+    assert abs(K_lag / K_flap - 1) < 3e-4  # 1.5e-5 and 3.6e-5 measured
     (model, params), _ = hinged_blade
     for om in (5.0, 50.0):
         r, _ = rotating_modes(model, params, om, 3)

@@ -65,6 +65,8 @@ def test_arch_below_and_past_the_limit_load(arch, P, branch):
 # Measured (iterations in all, steps = 1 | steps = 4), P L^2 / EI = 1:
 #   ratio 1e1 6 | 16, 1e3 6 | 22, 1e5 7 | 23, 1e7 8 | 24, 1e9 10 | 27, 1e11 15 | 36, 1e13 24 | 57;
 # and P L^2 / EI = 3: 1e5 9 | 27, 1e9 18 | 36, 1e11 173 (8 steps after cutting) | 53.
+# At 1e9 in 4 steps the count moves with round-off: 36 with XLA's YNNPACK fusions, 37 without
+# (session 21), hence 10 per step there.
 # The count grows slowly with the ratio because the first Newton update, linear in the
 # rotations, stretches the stiff axis by ~ theta^2 / 2 (a residual ~ ratio x the load); the
 # next iterations remove it.  Past ~1e11 round-off sets a floor: the axial force EA (|p'| - 1)
@@ -103,7 +105,7 @@ def stiff_cantilever():
 @pytest.mark.parametrize("alpha, steps, ratios, per_step", [
     (1.0, 1, (1e1, 1e3, 1e5, 1e7, 1e9), 10),
     (1.0, 1, (1e11, 1e13), 25),
-    (3.0, 4, (1e1, 1e3, 1e5, 1e7, 1e9), 9),
+    (3.0, 4, (1e1, 1e3, 1e5, 1e7, 1e9), 10),
 ])
 def test_newton_iterations_bounded_under_stiffness_ratios(stiff_cantilever, alpha, steps, ratios, per_step):
     """Bounded Newton iterations per load step; below a ratio of 1e11 without any step cut.

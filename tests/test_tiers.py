@@ -60,14 +60,53 @@ json.dump(report, open(out, "w"))
 """
 
 
-def _run(tmp_path, mode, cache=None):
+STATIC_SCRIPT = r"""
+import json, sys
+import numpy as np
+import jfvbeam as jf
+from jfvbeam import _config, programs
+out = sys.argv[2]
+mass = jf.MassProperties(0.5, (0.0, 0.0), np.diag([1e-4, 5e-5, 5e-5]))
+b = jf.ModelBuilder()
+ids = b.add_beam_line("c", (0, 0, 0), (1.0, 0, 0), 6, jf.Section.from_constants(2e7, 1e6, 1e6, 2e3, 3e3, 4e3,
+                                                                                  mass=mass))
+b.add_clamp(ids[0])
+b.add_force(ids[-1], (0.0, 300.0, 800.0), couple=(5.0, 0.0, 0.0))
+model, params = b.build()
+# ask for the optimised code after the first call and wait for it: the second call runs it
+programs.UPGRADE_AFTER = 0.0
+upgrade, call, log = programs.Tiers.upgrade, programs.Tiers.__call__, []
+def waited(self):
+    upgrade(self)
+    self.optimized.result()
+def logged(self, *args):
+    log.append("optimised" if self.optimized_ready() else "quick")
+    return call(self, *args)
+programs.Tiers.upgrade, programs.Tiers.__call__ = waited, logged
+report = {"tiered": _config.tiered()}
+runs = [jf.solve_static(model, params) for _ in range(2)]
+modes = [jf.solve_modes(model, params, runs[0]) for _ in range(2)]
+report["log"] = list(log)
+def arrays(r, name):
+    v = getattr(r, name)
+    v = vars(v) if name == "sections" else v
+    return [np.asarray(x) for x in (v.values() if isinstance(v, dict) else [v])]
+for name in ("position", "rotation", "sections", "reactions", "multipliers"):
+    a, b = (arrays(r, name) for r in runs)
+    report[name] = len(a) == len(b) > 0 and all(np.array_equal(x, y) for x, y in zip(a, b))
+report["frequencies"] = bool(np.array_equal(modes[0].frequencies, modes[1].frequencies))
+json.dump(report, open(out, "w"))
+"""
+
+
+def _run(tmp_path, mode, cache=None, script=SCRIPT):
     env = {k: v for k, v in os.environ.items() if not k.startswith(("JFVBEAM_", "XLA_FLAGS"))}
     env.update(JFVBEAM_FAST_COMPILE="0", CUDA_VISIBLE_DEVICES="", JAX_PLATFORMS="cpu")
     env.update({"JFVBEAM_CACHE_DIR": str(cache)} if cache else {"JFVBEAM_NO_CACHE": "1"})
     out = tmp_path / f"{mode}.json"
-    script = tmp_path / "tiers_script.py"
-    script.write_text(SCRIPT)
-    subprocess.run([sys.executable, str(script), mode, str(out), os.path.dirname(__file__)], env=env, check=True,
+    path = tmp_path / f"tiers_script_{mode}.py"
+    path.write_text(script)
+    subprocess.run([sys.executable, str(path), mode, str(out), os.path.dirname(__file__)], env=env, check=True,
                    timeout=600)
     return json.loads(out.read_text()), out
 
@@ -89,6 +128,19 @@ def test_the_switch_to_the_optimised_loop_changes_no_bit(tmp_path):
     again, out2 = _run(tmp_path, "switch-again", cache)
     assert again["first"] == ["optimised"]
     np.testing.assert_array_equal(np.load(str(out) + ".npy"), np.load(str(out2) + ".npy"))
+
+
+@x86
+def test_static_solves_and_linearisations_upgrade_by_their_calls(tmp_path):
+    """``programs.jit(..., tiered="calls")``: a static solve and a linearisation run their
+    quick executable first, their optimised one after the time spent on calls (here at
+    once), with the same bits."""
+    report, _ = _run(tmp_path, "static", script=STATIC_SCRIPT)
+    assert report["tiered"]
+    # solve_static: the solve and the section evaluation, each quick then optimised;
+    # solve_modes: the linearisation, quick then optimised
+    assert report.pop("log") == ["quick", "quick", "optimised", "optimised", "quick", "optimised"]
+    assert all(report.values()), report
 
 
 @x86

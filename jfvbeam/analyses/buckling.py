@@ -65,7 +65,7 @@ def _matrices(model: Model):
 def solve_buckling(model: Model, params: Params, n_modes: int | None = None) -> BucklingResult:
     """Critical load factors of the reference load ``params.loads`` and buckling modes."""
     model.require_grounded("buckling analysis")
-    fn = model.cached("buckling", lambda mv: programs.jit(mv, "buckling", _matrices(mv)))
+    fn = model.cached("buckling", lambda mv: programs.jit(mv, "buckling", _matrices(mv), tiered="calls"))
     K0, Ks = (np.asarray(a) for a in fn(params))
     free = model.free_dofs
     # equilibrate K0 (rows, columns) before solving: shear-stiff sections give entries

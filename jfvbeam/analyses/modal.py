@@ -88,7 +88,8 @@ class ModalResult:
 
 def _jitted_linearize(model: Model):
     """``jax.jit`` of :func:`linearize` for this model (cached on it)."""
-    return model.cached("linearize", lambda mv: programs.jit(mv, "linearize", lambda p, s, m: linearize(mv, p, s, m)))
+    return model.cached("linearize", lambda mv: programs.jit(mv, "linearize", lambda p, s, m: linearize(mv, p, s, m),
+                                                             tiered="calls"))
 
 
 def _label(shape, R, L):

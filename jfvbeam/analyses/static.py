@@ -181,7 +181,7 @@ def state_multipliers(state, nm):
 
 def _solution(model: Model, params: Params, state: State, status, steps=0, its=0, multipliers=None) -> StaticSolution:
     fn = model.cached("evaluate", lambda mv: programs.jit(mv, "evaluate", lambda p, s, m: (
-        evaluate(mv, p, s), joint_reactions(mv, p, s, m))))
+        evaluate(mv, p, s), joint_reactions(mv, p, s, m)), tiered="calls"))
     lam = jnp.zeros(model.n_multipliers) if multipliers is None else multipliers
     (r, sec), jr = fn(params, state, lam)
     r = np.asarray(r)
@@ -220,7 +220,8 @@ def solve_static(model: Model, params: Params, state: State | None = None, *, st
     model.require_grounded("static analysis")
     state = initial_state(params) if state is None else state
     key = ("static", newton_options, int(max_steps))
-    fn = model.cached(key, lambda mv: programs.jit(mv, key, _static_path(mv, newton_options, int(max_steps))))
+    fn = model.cached(key, lambda mv: programs.jit(mv, key, _static_path(mv, newton_options, int(max_steps)),
+                                                         tiered="calls"))
     out = fn(params, state, jnp.float64(1.0 / steps), jnp.float64(min_step))
     status = Status(int(out.status))
     if status != Status.SUCCESS and raise_on_failure:
@@ -271,7 +272,7 @@ def solve_linear_static(model: Model, params: Params) -> StaticSolution:
     linearised ones.
     """
     model.require_grounded("linear static analysis")
-    fn = model.cached("linear", lambda mv: programs.jit(mv, "linear", _linear_system(mv)))
+    fn = model.cached("linear", lambda mv: programs.jit(mv, "linear", _linear_system(mv), tiered="calls"))
     q, reac, sec, jr = fn(params)
     q = np.asarray(q)
     reac = np.asarray(reac)
