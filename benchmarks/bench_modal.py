@@ -24,6 +24,7 @@ import os
 
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 os.environ.setdefault("JFVBEAM_NO_CACHE", "1")
+os.environ.setdefault("JFVBEAM_TIERED", "0")  # the optimised linearisation at once (time is its run)
 
 import argparse  # noqa: E402
 import json  # noqa: E402
