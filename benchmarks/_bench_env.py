@@ -3,7 +3,7 @@
 Single-threaded BLAS (a threaded OpenBLAS beside XLA's threads made small dense solves
 10-100x slower on the 2-core machine), single-threaded Eigen inside XLA, and jfvbeam's
 persistent compilation cache off, so that "compile" means a real compilation, and
-time loops compiled optimised at once (``JFVBEAM_TIERED=0``: no quick executable first).  Values
+time loops, static solves and linearisations compiled optimised at once (``JFVBEAM_TIERED=0``: no quick executable first).  Values
 already in the environment are respected.  Import it first: ``import _bench_env``.
 
 The process is also pinned to one core (``JFVBEAM_BENCH_ALL_CORES=1`` keeps them all):
