@@ -14,6 +14,8 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from . import _config
+
 __all__ = ["stack", "unstack", "sweep"]
 
 
@@ -35,8 +37,10 @@ _KEEP = 16
 
 
 def sweep(fn: Callable, batch, *, devices: Sequence | None = None):
-    """``vmap(fn)`` over the leading axis of ``batch``, jitted, with the batch split across
-    ``devices`` (default: all local devices).
+    """``vmap(fn)`` over the leading axis of ``batch``, jitted with the library's compiler
+    options (:func:`jfvbeam._config.jit`: 256 static solves of an 8-element cantilever in
+    248-253 instead of 382-420 ms, ``benchmarks/bench_gradients.py --only batches``), with
+    the batch split across ``devices`` (default: all local devices).
 
     Each device runs the compiled ``vmap(fn)`` on its own contiguous slice of the batch
     (``jax.device_put`` of the slice; the calls are dispatched asynchronously, so the
@@ -53,7 +57,7 @@ def sweep(fn: Callable, batch, *, devices: Sequence | None = None):
     pad = (-n) % nd
     if pad:
         batch = jax.tree_util.tree_map(lambda a: jnp.concatenate([a, jnp.repeat(a[-1:], pad, 0)]), batch)
-    f = _COMPILED.pop(fn, None) or jax.jit(jax.vmap(fn))
+    f = _COMPILED.pop(fn, None) or _config.jit(jax.vmap(fn))
     _COMPILED[fn] = f
     while len(_COMPILED) > _KEEP:
         _COMPILED.popitem(last=False)

@@ -30,6 +30,7 @@ import pytest
 
 import jfvbeam as jf
 import jfvbeam.timefunctions as tf
+from jfvbeam import _config
 from jfvbeam.analyses.dynamic import trajectory
 from jfvbeam.analyses.modal import eigen_structure, eigenvalues, natural_frequencies
 from jfvbeam.analyses.static import equilibrium
@@ -366,8 +367,9 @@ def test_vmap_modal_equals_loop(modal):
     m, p, f = modal
     members = [scaled(p, c) for c in (0.5, 1.0, 2.0)]
     fb = np.asarray(sweep(f, stack(members)))
+    one = _config.jit(f)  # compiled as sweep compiles (the library's XLA options)
     for i, q in enumerate(members):
-        np.testing.assert_allclose(fb[i], np.asarray(f(q)), rtol=1e-12)
+        np.testing.assert_allclose(fb[i], np.asarray(one(q)), rtol=1e-12)
     # and homogeneity, an independent check of the batch: f(c D) = sqrt(c) f(D)
     np.testing.assert_allclose(fb[2] / fb[1], np.sqrt(2.0), rtol=1e-10)
 
