@@ -15,6 +15,19 @@ import pytest
 x86 = pytest.mark.skipif(platform.machine().lower() not in ("x86_64", "amd64"),
                          reason="the bits agree through the x86 ISA cap")
 
+# both scripts: an upgrade waits for the optimised executable, and every call logs which
+# executable ran ("quick" or "optimised") in ``log``
+SPY = r"""
+upgrade, call, log = programs.Tiers.upgrade, programs.Tiers.__call__, []
+def waited(self):
+    upgrade(self)
+    self.optimized.result()
+def logged(self, *args):
+    log.append("optimised" if self.optimized_ready() else "quick")
+    return call(self, *args)
+programs.Tiers.upgrade, programs.Tiers.__call__ = waited, logged
+"""
+
 SCRIPT = r"""
 import json, sys, time
 import numpy as np
@@ -34,15 +47,7 @@ if mode == "backend-first":
 # upgrade after the first segment and wait for it: the second segment runs the optimised
 # executable (deterministically, whatever the machine's speed)
 dynamic.UPGRADE_AFTER = 0.0
-upgrade, call, log = programs.Tiers.upgrade, programs.Tiers.__call__, []
-def waited(self):
-    upgrade(self)
-    self.optimized.result()
-def logged(self, *args):
-    log.append("optimised" if self.optimized_ready() else "quick")
-    return call(self, *args)
-programs.Tiers.upgrade, programs.Tiers.__call__ = waited, logged
-model, params = pendulum()
+""" + SPY + r"""model, params = pendulum()
 run = lambda: jf.simulate(model, params, 0.3, 1e-3, save_every=3)
 first = run()
 report["first"] = list(log)
@@ -75,15 +80,7 @@ b.add_force(ids[-1], (0.0, 300.0, 800.0), couple=(5.0, 0.0, 0.0))
 model, params = b.build()
 # ask for the optimised code after the first call and wait for it: the second call runs it
 programs.UPGRADE_AFTER = 0.0
-upgrade, call, log = programs.Tiers.upgrade, programs.Tiers.__call__, []
-def waited(self):
-    upgrade(self)
-    self.optimized.result()
-def logged(self, *args):
-    log.append("optimised" if self.optimized_ready() else "quick")
-    return call(self, *args)
-programs.Tiers.upgrade, programs.Tiers.__call__ = waited, logged
-report = {"tiered": _config.tiered()}
+""" + SPY + r"""report = {"tiered": _config.tiered()}
 runs = [jf.solve_static(model, params) for _ in range(2)]
 modes = [jf.solve_modes(model, params, runs[0]) for _ in range(2)]
 report["log"] = list(log)
