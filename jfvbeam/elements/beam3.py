@@ -154,7 +154,12 @@ def sections(q, d: BeamData, psi_dot=None, E=None) -> BeamSections:
 
     ``theta~ = D psi~ + theta~_pre (+ E psi~_dot for a viscoelastic law)``.
     """
-    R_s, psi, pos = strains(q, d)
+    return _sections_of(strains(q, d), d, psi_dot, E)
+
+
+def _sections_of(strained, d: BeamData, psi_dot=None, E=None) -> BeamSections:
+    """:func:`sections` from :func:`strains`' ``(R_s, psi, pos)``."""
+    R_s, psi, pos = strained
     theta_loc = jnp.einsum("jab,jb->ja", d.D, psi) + d.prestress
     if E is not None:
         theta_loc = theta_loc + jnp.einsum("jab,jb->ja", E, psi_dot)
@@ -199,8 +204,8 @@ def viscoelastic_residual(q, q_dot, d: BeamData, E):
     ``q_dot`` (3, 6): rates of the nodal unknowns (``u_dot = v``, ``g_dot = G(g)^-1 omega``);
     the strain rate is the directional derivative of the (objective) section strains.
     """
-    psi_dot = jax.jvp(lambda qq: strains(qq, d)[1], (q,), (q_dot,))[1]
-    s = sections(q, d, psi_dot, E)
+    strained, (_, psi_dot, _) = jax.jvp(lambda qq: strains(qq, d), (q,), (q_dot,))
+    s = _sections_of(strained, d, psi_dot, E)
     return nodal_forces(q, d, s), s
 
 

@@ -211,16 +211,18 @@ def _stiffness(kind: JointKind, xa, Pa, Fa, xb, Pb, Fb, lam):
 
     e = 0
     lock = _locked(kind)
-    if lock.size:  # rows [n, -n [ra]x, -n, n [s]x], n = Fb e_i, ra = Pa - xa, s = Pa - xb
+    if lock.size:  # rows [n, -n [ra]x, -n, n [s]x], n = Fb e_i, ra = Pa - xa, s = Pa - xb:
+        # linear in n, so the rows' sum over the locks weighted by lambda is one row of
+        # n_l = sum_i lambda_i n_i
+        e = lock.size
+        N = Fb if e == 3 else jnp.stack([Fb[:, i] for i in lock], -1)
+        L = sk(small.mv(N, lam[:e]))
         rax, sx = sk(Pa - xa), sk(Pa - xb)
-        for i in lock:
-            nx, l = sk(Fb[:, i]), lam[e]
-            e += 1
-            nra, ran = l * mm(nx, rax), l * mm(rax, nx)
-            add(0, 3, -l * nx)
-            add(1, 1, nra), add(1, 3, -ran)
-            add(2, 3, l * nx)
-            add(3, 0, l * nx), add(3, 1, -nra), add(3, 2, -l * nx), add(3, 3, l * mm(sx, nx))
+        nra, ran = mm(L, rax), mm(rax, L)
+        add(0, 3, -L)
+        add(1, 1, nra), add(1, 3, -ran)
+        add(2, 3, L)
+        add(3, 0, L), add(3, 1, -nra), add(3, 2, -L), add(3, 3, mm(sx, L))
     if kind.rot == "all":  # rows [0, A, 0, -A], A = 1/2 (tr C I - C) Fb^T, C = Fb^T Fa
         l = lam[e: e + 3]
         e += 3
@@ -231,10 +233,15 @@ def _stiffness(kind: JointKind, xa, Pa, Fa, xb, Pb, Fb, lam):
         v = (C[0, 0] + C[1, 1] + C[2, 2]) * l - small.mtv(C, l)
         Kb = -Ka - 0.5 * sk(small.mv(Fb, v))
         add(1, 1, Ka), add(1, 3, Kb), add(3, 1, -Ka), add(3, 3, -Kb)
-    for a, b in _axis_pairs(kind):  # rows [0, c, 0, -c], c = u x w
-        ux, wx, l = sk(Fa[:, a]), sk(Fb[:, b]), lam[e]
-        e += 1
-        wu, uw = l * mm(wx, ux), l * mm(ux, wx)
+    pairs = _axis_pairs(kind)
+    if pairs:  # rows [0, c, 0, -c], c = u x w: d c = [w]x[u]x dth_a - [u]x[w]x dth_b in
+        # each side's spatial rotation, and [w]x[u]x = u w^T - (u . w) I
+        U = jnp.stack([Fa[:, a] for a, _ in pairs])  # (p, 3)
+        W = jnp.stack([Fb[:, b] for _, b in pairs])
+        lp = lam[e: e + len(pairs)]
+        lw, d = lp[:, None] * W, jnp.sum(lp * jnp.sum(U * W, -1))
+        wu = jnp.sum(U[:, :, None] * lw[:, None, :], 0) - d * jnp.eye(3)
+        uw = jnp.sum(lw[:, :, None] * U[:, None, :], 0) - d * jnp.eye(3)
         add(1, 1, wu), add(1, 3, -uw), add(3, 1, -wu), add(3, 3, uw)
     nb = 2 * kind.n_nodes
     Z = jnp.zeros((3, 3))
