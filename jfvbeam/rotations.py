@@ -21,6 +21,8 @@ from __future__ import annotations
 import jax.numpy as jnp
 import numpy as np
 
+from . import small
+
 __all__ = [
     "skew",
     "axial",
@@ -90,7 +92,7 @@ def H_from_g(g, a):
 
 def compose_g(ga, gb):
     """Parameters of the composed rotation ``R(ga) @ R(gb)``."""
-    num = ga + gb + 0.5 * jnp.cross(ga, gb)
+    num = ga + gb + 0.5 * small.cross(ga, gb)
     den = 1.0 - 0.25 * jnp.sum(ga * gb, -1)
     return num / den[..., None]
 

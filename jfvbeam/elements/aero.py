@@ -50,6 +50,7 @@ from typing import NamedTuple
 import jax.numpy as jnp
 import numpy as np
 
+from .. import small
 from ..airfoils import AirfoilTable, coefficients
 from ..rotations import axial, rotation_from_g
 from .beam3 import XI, element_scope, shape, shape_deriv
@@ -166,13 +167,13 @@ def _beam_kinematics(x, R, v, w, d: AeroBeamData):
     vp = jnp.einsum("vqk,ki->vqi", N, v)
     wp = jnp.einsum("vqk,ki->vqi", N, w)
     r_ac = d.ac_offset[..., None] * A[..., :, 1]
-    return A, p + r_ac, vp + jnp.cross(wp, r_ac)
+    return A, p + r_ac, vp + small.cross(wp, r_ac)
 
 
 def _body_kinematics(x, R, v, w, d: AeroBodyData):
     A = R @ d.frame @ _twist_matrix(d.twist)  # (nq, 3, 3)
     arm = jnp.einsum("ij,qj->qi", R, d.offset) + d.ac_offset[:, None] * A[:, :, 1]
-    return A, x + arm, v + jnp.cross(w, arm), arm
+    return A, x + arm, v + small.cross(w, arm), arm
 
 
 # --------------------------------------------------------------------------------------
@@ -191,7 +192,7 @@ def _strip(A, pos, vel, air, chord, rho, table) -> AeroPoints:
     cl, cd, cm = coefficients(table, alpha)
     k = 0.5 * rho * chord
     qs = k * jnp.sqrt(s + V_EPS * V_EPS)  # 1/2 rho c |V_p| (regularised)
-    force = qs[..., None] * (cl[..., None] * jnp.cross(Vp, a1) + cd[..., None] * Vp)
+    force = qs[..., None] * (cl[..., None] * small.cross(Vp, a1) + cd[..., None] * Vp)
     mom = k * chord * s * cm
     return AeroPoints(
         position=pos,
@@ -242,7 +243,7 @@ def beam_loads(x, R, v, w, d: AeroBeamData, wind, induced=None):
     wq = d.weight[..., None]
     arms = pts.position - x[:, None, :]
     F = jnp.sum(wq * pts.force, 1)
-    M = jnp.sum(wq * (pts.couple + jnp.cross(arms, pts.force)), 1)
+    M = jnp.sum(wq * (pts.couple + small.cross(arms, pts.force)), 1)
     return jnp.concatenate([F, M], -1)
 
 
@@ -260,7 +261,7 @@ def body_loads(x, R, v, w, d: AeroBodyData, wind, induced=None):
     pts = _strip(A, pos, vel, _air(wind, induced, pos.shape), d.chord, d.rho, d.table)
     wq = d.weight[:, None]
     F = jnp.sum(wq * pts.force, 0)
-    M = jnp.sum(wq * (pts.couple + jnp.cross(arm, pts.force)), 0)
+    M = jnp.sum(wq * (pts.couple + small.cross(arm, pts.force)), 0)
     return jnp.concatenate([F, M])
 
 

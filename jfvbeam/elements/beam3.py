@@ -34,6 +34,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from .. import small
 from ..rotations import G_from_g, H_from_g, rotation_delta_from_g, skew
 
 _ACTIVE = threading.local()
@@ -182,9 +183,9 @@ def nodal_forces(q, d: BeamData, s: BeamSections):
     F = jnp.stack([tI, tII - tI, -tII])
     M = jnp.stack(
         [
-            mI + jnp.cross(aI1, tI),
-            mII - mI + jnp.cross(aII2, tII) - jnp.cross(aI2, tI),
-            -mII - jnp.cross(aII3, tII),
+            mI + small.cross(aI1, tI),
+            mII - mI + small.cross(aII2, tII) - small.cross(aI2, tI),
+            -mII - small.cross(aII3, tII),
         ]
     )
     return jnp.concatenate([F, M], -1)
