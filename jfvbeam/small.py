@@ -92,12 +92,14 @@ _SKEW_PICKS = np.array([[0, 6, 2], [3, 0, 4], [5, 1, 0]], np.int32)
 _NEXT, _AFTER = np.array([1, 2, 0], np.int32), np.array([2, 0, 1], np.int32)
 
 
-def pick(x, idx):
-    """``x[..., idx]`` for a constant integer array ``idx`` (one gather, no index arithmetic)."""
-    nb = x.ndim - 1
-    dims = jax.lax.GatherDimensionNumbers(offset_dims=tuple(range(nb)), collapsed_slice_dims=(nb,),
-                                          start_index_map=(nb,))
-    return jax.lax.gather(x, np.asarray(idx, np.int32)[..., None], dims, x.shape[:-1] + (1,),
+def pick(x, idx, axis=-1):
+    """``x`` indexed along ``axis`` by a constant integer array ``idx`` (whose axes take
+    its place): one gather, no index arithmetic."""
+    ax = axis % x.ndim
+    idx = np.asarray(idx, np.int32)
+    offset = tuple(range(ax)) + tuple(range(ax + idx.ndim, x.ndim - 1 + idx.ndim))
+    dims = jax.lax.GatherDimensionNumbers(offset_dims=offset, collapsed_slice_dims=(ax,), start_index_map=(ax,))
+    return jax.lax.gather(x, idx[..., None], dims, x.shape[:ax] + (1,) + x.shape[ax + 1:],
                           mode=jax.lax.GatherScatterMode.PROMISE_IN_BOUNDS)
 
 

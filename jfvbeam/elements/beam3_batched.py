@@ -31,7 +31,7 @@ from __future__ import annotations
 
 import jax.numpy as jnp
 
-from .. import traced
+from .. import small, traced
 from .beam3 import N_EVAL, BeamData, BeamSections, beam_scope
 
 # products as one broadcast multiply and a sum below REDUCE_BELOW elements per call, else
@@ -60,15 +60,12 @@ def _t(A):
 
 
 def _skew(v):
-    x, y, z = v[..., 0, :], v[..., 1, :], v[..., 2, :]
-    o = jnp.zeros_like(x)
-    return jnp.stack([jnp.stack([o, -z, y], -2), jnp.stack([z, o, -x], -2), jnp.stack([-y, x, o], -2)], -3)
+    return small.pick(jnp.concatenate([jnp.zeros_like(v[..., :1, :]), v, -v], -2), small._SKEW_PICKS, -2)
 
 
 def _cross(a, b):
-    a0, a1, a2 = a[..., 0, :], a[..., 1, :], a[..., 2, :]
-    b0, b1, b2 = b[..., 0, :], b[..., 1, :], b[..., 2, :]
-    return jnp.stack([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0], -2)
+    n, m = small._NEXT, small._AFTER
+    return small.pick(a, n, -2) * small.pick(b, m, -2) - small.pick(a, m, -2) * small.pick(b, n, -2)
 
 
 def _c(g):
@@ -88,6 +85,11 @@ def _G(g, c):
 def _at_points(W, v):
     """Interpolate nodal ``v`` (3 nodes, ..., E) to the 2 evaluation points with weights
     ``W``: numpy (2, 3) or per element (2, 3, E)."""
+    if v.shape[-1] < REDUCE_BELOW:  # one broadcast multiply and a sum
+        Wb = W.reshape(W.shape[:2] + (1,) * (v.ndim - 1)) if jnp.ndim(W) == 2 else \
+            W.reshape(W.shape[:2] + (1,) * (v.ndim - 2) + W.shape[-1:])
+        return jnp.sum(Wb * v[None], 1)
+
     def w(j, k):
         x = W[j, k]
         return x if jnp.ndim(x) == 0 else x.reshape((1,) * (v.ndim - 2) + x.shape)
