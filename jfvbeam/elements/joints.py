@@ -169,23 +169,20 @@ def constraint_and_rows(kind: JointKind, xa, Ra, xb, Rb, d: JointData, t):
     return _equations(kind, Pa, Fa, Pb, Fb), _rows(kind, xa, Pa, Fa, xb, Pb, Fb)
 
 
-def _split(kind, q):
-    qa = q[:6]
-    qb = q[6:12] if not kind.grounded else jnp.zeros(6)
-    return qa, qb
-
-
 def _config(q, x_ref, R_ref):
-    return x_ref + q[:3], R_ref + small.mm(small.rotation_delta(q[3:]), R_ref)
+    return x_ref + q[..., :3], R_ref + small.mm(small.rotation_delta(q[..., 3:]), R_ref)
 
 
 def _configuration(kind: JointKind, q, data, t):
     """``(xa, Pa, Fa, xb, Pb, Fb)`` of one joint at its nodes' unknowns ``q`` (6 n_nodes,)
     about the reference ``data = (x_ref, R_ref, JointData)``, at time ``t``."""
     x_ref, R_ref, d = data
-    qa, qb = _split(kind, q)
-    xa, Ra = _config(qa, x_ref[0], R_ref[0])
-    xb, Rb = _config(qb, x_ref[1], R_ref[1])
+    if kind.grounded:  # side b is the ground (its reference unused)
+        xa, Ra = _config(q[:6], x_ref[0], R_ref[0])
+        xb, Rb = x_ref[1], R_ref[1]
+    else:  # both sides in one batch of two
+        x, R = _config(q[:12].reshape(2, 6), x_ref, R_ref)
+        (xa, xb), (Ra, Rb) = x, R
     Pa, Fa, Pb, Fb, xb = _sides(kind, xa, Ra, xb, Rb, d, drive_angle(kind, d.drive, t))
     return xa, Pa, Fa, xb, Pb, Fb
 
