@@ -113,8 +113,10 @@ def cross(a, b):
     return pick(a, _NEXT) * pick(b, _AFTER) - pick(a, _AFTER) * pick(b, _NEXT)
 
 
-def _c(g):
-    return 4.0 / (4.0 + g[..., 0] ** 2 + g[..., 1] ** 2 + g[..., 2] ** 2)
+def _c(g, axis=-1):
+    """``4 / (4 + g.g)``, the components of ``g`` along ``axis`` (summed in their order)."""
+    g2 = g * g
+    return 4.0 / (4.0 + pick(g2, 0, axis) + pick(g2, 1, axis) + pick(g2, 2, axis))
 
 
 def rotation_delta(g):

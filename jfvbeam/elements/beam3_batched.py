@@ -70,7 +70,7 @@ def _cross(a, b):
 
 def _c(g):
     """``4 / (4 + g.g)`` (..., E)."""
-    return 4.0 / (4.0 + g[..., 0, :] ** 2 + g[..., 1, :] ** 2 + g[..., 2, :] ** 2)
+    return small._c(g, -2)
 
 
 def _delta_R(g, c):
