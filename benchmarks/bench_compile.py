@@ -12,8 +12,10 @@ Every measurement runs in its own Python process (this script starts them with
 ``--worker``), so that nothing compiled before is reused except through the cache asked for.
 
 * **windmill** (:func:`jfvbeam.examples.windmill.build_windmill`, run with
-  :func:`jfvbeam.simulate` as ``run_case`` does: dt = 0.005 s, rho_inf = 0.6,
-  ``save_every=2``, ``NewtonOptions(jacobian_reuse=2)``): rigid and elastic blades, in
+  :func:`jfvbeam.simulate` as ``run_case`` did until session 12: dt = 0.005 s, rho_inf = 0.6,
+  ``save_every=2``, ``NewtonOptions(jacobian_reuse=2)``; ``run_case`` now takes
+  ``simulate``'s Newton defaults, ``benchmarks/probes/first_call_windmill.py <blades> [air]
+  defaults`` times that first call): rigid and elastic blades, in
   vacuo (30 rad/s) and in air (20 m/s with the gust history, 2 deg collective, the
   generator torque balancing the initial aerodynamic torque), ``T_END`` simulated seconds.
   *setup*: building the model (in air also the initial aerodynamic torque, evaluated
@@ -353,7 +355,7 @@ def main():
     with open(path, "w") as f:
         json.dump(res, f, indent=1)
     c = res["cantilever"]
-    print("\nWindmill compile time (s), jfvbeam.simulate as run_case uses it; run = %g simulated s, dt %g" % (T_END, DT))
+    print("\nWindmill compile time (s), jfvbeam.simulate with NewtonOptions(jacobian_reuse=2); run = %g simulated s, dt %g" % (T_END, DT))
     hdr = ("blades", "air", "setup", "cold", "warm", "run", "ms/step", "lower", "XLA", "HLO ops", "instr",
            "whiles", "rj XLA", "init XLA")
     print(("{:8s} {:5s}" + " {:>8s}" * (len(hdr) - 2)).format(*hdr))

@@ -21,6 +21,11 @@ of 15 400 jaxpr equations) and XLA fuses it as well: P3-P6 steps take 0.76-0.99x
 at N = 4 and 16 (1.07-1.08x for P4 and P6 at N = 64) and their first calls are 1-6 s
 shorter (``benchmarks/probes/step_ab.py reduce``; the element-last beam kernel,
 :mod:`jfvbeam.elements.beam3_batched`, does the same below 64 elements per call).
+
+Skew matrices, cross products and ``4 / (4 + g.g)`` take components with :func:`pick`, one
+gather with constant indices, instead of slices, squeezes and stacks: a third fewer
+equations in the windmills' time loops (session 22, ``benchmarks/README.md``, "Fewer
+equations in the time step").
 """
 
 from __future__ import annotations

@@ -116,6 +116,18 @@ def test_linear_between_rows(naca):
     np.testing.assert_allclose(af.coefficients(naca, mid)[0], 0.5 * (cl[:-1] + cl[1:]), atol=1e-14)
 
 
+def test_coefficients_equal_numpy_interp_at_and_between_the_rows(naca):
+    """One shared index for cl, cd, cm (found by counting, no search loop) against numpy's
+    own interpolation: at the table angles, just below and above them, and between."""
+    a = np.asarray(naca.alpha)
+    x = np.concatenate([a, np.nextafter(a, -np.inf)[1:], np.nextafter(a, np.inf)[:-1],
+                        np.random.default_rng(3).uniform(-np.pi, np.pi, 2001)])
+    wrapped = np.mod(x + np.pi, 2.0 * np.pi) - np.pi  # as coefficients wraps (exact to its round-off)
+    for got, c in zip(af.coefficients(naca, x), naca[1:]):
+        ref = np.interp(wrapped, a, np.asarray(c))
+        np.testing.assert_allclose(np.asarray(got), ref, rtol=0, atol=4e-16 * np.max(np.abs(c)))
+
+
 def test_jit_and_derivatives(naca):
     f = jax.jit(lambda t, x: af.coefficients(t, x)[0])
     assert float(f(naca, 3 * D)) == pytest.approx(0.33, abs=1e-14)

@@ -273,3 +273,23 @@ def test_small_products_match_numpy():
             np.testing.assert_allclose(np.eye(3) + small.rotation_delta(g), R, atol=1e-14)
             np.testing.assert_allclose(small.G(g), _rot.G_from_g(g), atol=1e-15)
     assert small.FUSED
+
+
+def test_picks_and_the_element_last_skew_and_cross():
+    """``small.pick`` along any axis is numpy's ``take``; the element-last kernel's skew and
+    cross (components on axis -2, elements last) against numpy's cross product."""
+    from jfvbeam import small
+    from jfvbeam.elements import beam3_batched as bb
+
+    rng = np.random.default_rng(11)
+    x = rng.normal(size=(2, 3, 4))
+    idx = np.array([[2, 0], [1, 1]])
+    for axis in (0, 1, 2, -1, -2):
+        k = idx % x.shape[axis]
+        np.testing.assert_array_equal(small.pick(jnp.asarray(x), k, axis), np.take(x, k, axis=axis))
+    v, w = rng.normal(size=(2, 3, 5)), rng.normal(size=(2, 3, 5))  # (points, xyz, elements)
+    ref = np.cross(v, w, axis=1)
+    np.testing.assert_allclose(bb._cross(v, w), ref, rtol=0, atol=1e-15)
+    np.testing.assert_allclose(np.einsum("pije,pje->pie", bb._skew(v), w), ref, rtol=0, atol=1e-15)
+    g = 0.8 * v
+    np.testing.assert_allclose(bb._c(g), 4.0 / (4.0 + np.sum(g * g, axis=1)), rtol=4.5e-16, atol=0)
