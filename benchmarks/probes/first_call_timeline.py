@@ -30,20 +30,12 @@ _log.setLevel(logging.DEBUG)
 _log.addHandler(_Phases())
 _log.propagate = False
 
-import numpy as np  # noqa: E402
-
 import jfvbeam as jf  # noqa: E402
-from jfvbeam.examples import windmill as W  # noqa: E402
+sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), ".."))
+from bench_compile import _windmill  # noqa: E402
 
 blades, air, defaults = sys.argv[1], "air" in sys.argv[2:], "defaults" in sys.argv[2:]
-if air:
-    col = np.deg2rad(2.0)
-    m0, p0, i0 = W.build_windmill(blades, 20.0, 0.0, wind=20.0, collective=col)
-    Q, _ = W.aerodynamic_torque(m0, p0, i0)
-    model, params, ids = W.build_windmill(blades, 20.0, -0.01, wind=20.0, collective=col, generator_torque=Q,
-                                          wind_time=jf.timefunctions.table((0.0, 3.0, 5.0, 60.0), (1.0, 1.0, 1.25, 1.25)))
-else:
-    model, params, ids = W.build_windmill(blades, omega=30.0)
+model, params, ids = _windmill(blades, air)  # as bench_compile.py builds them
 opts = {} if defaults else dict(newton_options=jf.NewtonOptions(jacobian_reuse=2))
 print(f"{time.perf_counter() - T0:6.2f} s  model built", flush=True)
 t = time.perf_counter()

@@ -14,17 +14,11 @@ import os, sys, time
 if not os.environ.get("JFVBEAM_CACHE_DIR"):
     os.environ["JFVBEAM_NO_CACHE"] = "1"
 t0 = time.perf_counter()
-import numpy as np, jfvbeam as jf
-from jfvbeam.examples import windmill as W
+import jfvbeam as jf
+sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), ".."))
+from bench_compile import _windmill  # noqa: E402
 blades, air, defaults = sys.argv[1], "air" in sys.argv[2:], "defaults" in sys.argv[2:]
-if air:
-    col = np.deg2rad(2.0)
-    m0, p0, i0 = W.build_windmill(blades, 20.0, 0.0, wind=20.0, collective=col)
-    Q, _ = W.aerodynamic_torque(m0, p0, i0)
-    model, params, ids = W.build_windmill(blades, 20.0, -0.01, wind=20.0, collective=col, generator_torque=Q,
-                                          wind_time=jf.timefunctions.table((0.0, 3.0, 5.0, 60.0), (1.0, 1.0, 1.25, 1.25)))
-else:
-    model, params, ids = W.build_windmill(blades, omega=30.0)
+model, params, ids = _windmill(blades, air)  # as bench_compile.py builds them
 opts = {} if defaults else dict(newton_options=jf.NewtonOptions(jacobian_reuse=2))
 t, c = time.perf_counter(), time.process_time(); s = jf.simulate(model, params, 1.0, 0.005, save_every=2, **opts); first, cpu = time.perf_counter()-t, time.process_time()-c
 from jfvbeam import programs
