@@ -89,10 +89,7 @@ def mtm(A, B):
     return sum(A[..., k, :, None] * B[..., k, None, :] for k in range(A.shape[-2]))
 
 
-# [v]x as picks of (0, v, -v) and a x b as picks of a and b: one gather each instead of a
-# dozen slices and stacks, which XLA fuses as well (the elastic windmill's time loop: 4 800
-# instead of 6 000 jaxpr equations, traced in 1.24-1.47 instead of 1.37-1.90 s; P5 at
-# N = 1 024: 11.1-11.9 against 11.9-12.5 ms per step, side by side, session 22)
+# [v]x picks from (0, v, -v); a x b picks a's and b's components in cyclic order
 _SKEW_PICKS = np.array([[0, 6, 2], [3, 0, 4], [5, 1, 0]], np.int32)
 _NEXT, _AFTER = np.array([1, 2, 0], np.int32), np.array([2, 0, 1], np.int32)
 
@@ -108,14 +105,16 @@ def pick(x, idx, axis=-1):
                           mode=jax.lax.GatherScatterMode.PROMISE_IN_BOUNDS)
 
 
-def skew(v):
-    """``[v]x`` (..., 3, 3)."""
-    return pick(jnp.concatenate([jnp.zeros_like(v[..., :1]), v, -v], -1), _SKEW_PICKS)
+def skew(v, axis=-1):
+    """``[v]x``: (..., 3, 3) of (..., 3); with ``axis``, the vector's components along it
+    and the matrix's two axes in their place (the element-last kernel's (..., 3, 3, E))."""
+    zero = jnp.zeros_like(jax.lax.slice_in_dim(v, 0, 1, axis=axis))
+    return pick(jnp.concatenate([zero, v, -v], axis), _SKEW_PICKS, axis)
 
 
-def cross(a, b):
-    """``a x b`` (..., 3)."""
-    return pick(a, _NEXT) * pick(b, _AFTER) - pick(a, _AFTER) * pick(b, _NEXT)
+def cross(a, b, axis=-1):
+    """``a x b``, the components along ``axis``."""
+    return pick(a, _NEXT, axis) * pick(b, _AFTER, axis) - pick(a, _AFTER, axis) * pick(b, _NEXT, axis)
 
 
 def _c(g, axis=-1):

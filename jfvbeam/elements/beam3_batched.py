@@ -60,12 +60,11 @@ def _t(A):
 
 
 def _skew(v):
-    return small.pick(jnp.concatenate([jnp.zeros_like(v[..., :1, :]), v, -v], -2), small._SKEW_PICKS, -2)
+    return small.skew(v, -2)
 
 
 def _cross(a, b):
-    n, m = small._NEXT, small._AFTER
-    return small.pick(a, n, -2) * small.pick(b, m, -2) - small.pick(a, m, -2) * small.pick(b, n, -2)
+    return small.cross(a, b, -2)
 
 
 def _c(g):

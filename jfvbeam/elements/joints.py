@@ -101,6 +101,12 @@ def _locked(kind: JointKind):
     return np.array([c for c in range(3) if kind.pos_lock[c]], int)
 
 
+def _lock_directions(kind: JointKind, Fb):
+    """Directions ``n_i = Fb e_i`` of the locked displacement components, as rows (k, 3)."""
+    lock = _locked(kind)
+    return Fb.T if lock.size == 3 else jnp.stack([Fb[:, i] for i in lock])
+
+
 def _axis_pairs(kind: JointKind):
     """Column pairs ``(a, b)`` of the dot-product equations ``Fa[:, a] . Fb[:, b] = 0``."""
     k = kind.axis
@@ -137,7 +143,7 @@ def _rows(kind: JointKind, xa, Pa, Fa, xb, Pb, Fb):
     parts = []
     lock = _locked(kind)
     if lock.size:
-        N = jnp.stack([Fb[:, i] for i in lock])
+        N = _lock_directions(kind, Fb)
         ra, rb, dist = Pa - xa, Pb - xb, Pa - Pb
         # rows n x r as N [r]x
         parts.append(jnp.concatenate([N, -small.mm(N, small.skew(ra)), -N, small.mm(N, small.skew(rb + dist))], 1))
@@ -212,8 +218,7 @@ def _stiffness(kind: JointKind, xa, Pa, Fa, xb, Pb, Fb, lam):
         # linear in n, so the rows' sum over the locks weighted by lambda is one row of
         # n_l = sum_i lambda_i n_i
         e = lock.size
-        N = Fb if e == 3 else jnp.stack([Fb[:, i] for i in lock], -1)
-        L = sk(small.mv(N, lam[:e]))
+        L = sk(small.mtv(_lock_directions(kind, Fb), lam[:e]))
         rax, sx = sk(Pa - xa), sk(Pa - xb)
         nra, ran = mm(L, rax), mm(rax, L)
         add(0, 3, -L)
