@@ -41,6 +41,8 @@ from typing import NamedTuple
 import jax.numpy as jnp
 import numpy as np
 
+from . import lookup, small
+
 __all__ = [
     "AirfoilTable",
     "from_arrays",
@@ -213,23 +215,10 @@ def coefficients(table: AirfoilTable, alpha):
     (almost everywhere) and to the table's coefficients.
     """
     a = wrap_angle(jnp.asarray(alpha))
-    # jnp.interp's arithmetic, with one search for the three coefficients, done by
-    # counting the table angles at or below each angle (no search loop: the loop's code
-    # grows the time step's program, compiled once per model)
-    xp = table.alpha
-    i = jnp.clip(jnp.sum(xp <= a[..., None], -1), 1, xp.shape[0] - 1)
-    take = lambda v, k: v.at[k].get(mode="promise_in_bounds")  # noqa: E731
-    x0 = take(xp, i - 1)
-    dx = take(xp, i) - x0
-    dx0 = jnp.abs(dx) <= np.spacing(np.finfo(dx.dtype).eps)
-    w = (a - x0) / jnp.where(dx0, 1.0, dx)
-
-    def interp(fp):
-        f0 = take(fp, i - 1)
-        f = jnp.where(dx0, f0, f0 + w * (take(fp, i) - f0))
-        return jnp.where(a < xp[0], fp[0], jnp.where(a > xp[-1], fp[-1], f))
-
-    return interp(table.cl), interp(table.cd), interp(table.cm)
+    # jnp.interp's arithmetic with one search for the three coefficients and no search loop
+    # (the loop's code would grow the time step's program, compiled once per model)
+    f = lookup.interp(a, table.alpha, jnp.stack([table.cl, table.cd, table.cm], -1))
+    return small.pick(f, 0), small.pick(f, 1), small.pick(f, 2)
 
 
 # --------------------------------------------------------------------------------------

@@ -444,6 +444,19 @@ def factor(J):
     return BorderedLU(inner, X, row, dense.lu_factor(S), dr, dc, dr_b, dc_b)
 
 
+def identity_factors(p: BandedPlan):
+    """:func:`factor` of :func:`identity` in closed form, without its elimination loop
+    (a placeholder that the time step would otherwise compile a factorisation for)."""
+    L, s = p.n_levels, p.size
+    eye, zero, one = jnp.broadcast_to(jnp.eye(s), (L, s, s)), jnp.zeros((L, s, s)), jnp.ones((L, s))
+    inner = BandedLU(eye, jnp.broadcast_to(jnp.arange(s, dtype=jnp.int32), (L, s)), zero, zero, one, one)
+    if not p.n_border:
+        return inner
+    b = p.n_border
+    return BorderedLU(inner, jnp.zeros((L, s, b)), jnp.zeros((L, b, s)), dense.identity_factors(b), one, one,
+                      jnp.ones(b), jnp.ones(b))
+
+
 def _scaled(bands, dr, dc):
     """``diag(dr) A diag(dc)`` on the band layout."""
     zc = jnp.zeros_like(dc[:1])

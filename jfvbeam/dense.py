@@ -9,6 +9,7 @@ solves).  :func:`lu_factor` computes the permutation once, with the factorisatio
 from __future__ import annotations
 
 import jax
+import jax.numpy as jnp
 import jax.scipy.linalg as jsl
 
 
@@ -16,6 +17,11 @@ def lu_factor(A):
     """Partial-pivoting LU of ``A`` (n, n): ``(lu, permutation)``, ``A[permutation] = L U``."""
     lu, _, perm = jax.lax.linalg.lu(A)
     return lu, perm
+
+
+def identity_factors(n: int):
+    """:func:`lu_factor` of the identity (n, n) in closed form (a placeholder)."""
+    return jnp.eye(n), jnp.arange(n, dtype=jnp.int32)
 
 
 def lu_solve(factors, b):

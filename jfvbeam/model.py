@@ -202,6 +202,13 @@ class Model:
         fixed[self.clamped_nodes] = True
         return np.concatenate([np.flatnonzero(~fixed.ravel()), 6 * self.n_nodes + np.arange(self.n_multipliers)])
 
+    @property
+    def free_mask(self):
+        """Boolean mask (n_unknowns,) of :attr:`free_dofs`."""
+        mask = np.zeros(self.n_unknowns, bool)
+        mask[self.free_dofs] = True
+        return mask
+
     def node(self, node_id):
         """Index of a node id."""
         try:

@@ -68,9 +68,9 @@ def placeholder_factorization(n_free: int, plan=None, node_frames=None):
     (dense) or ``plan`` (banded), paired with ``node_frames`` when given: the ``start`` of a
     sequence with no factorisation yet."""
     if plan is not None:
-        fac = banded.factor(banded.identity(plan))
+        fac = banded.identity_factors(plan)
     else:
-        fac = dense.lu_factor(jnp.eye(n_free)), jnp.ones(n_free), jnp.ones(n_free)
+        fac = dense.identity_factors(n_free), jnp.ones(n_free), jnp.ones(n_free)
     return fac if node_frames is None else (fac, node_frames)
 
 

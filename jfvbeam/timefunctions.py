@@ -21,6 +21,7 @@ from typing import NamedTuple
 import jax.numpy as jnp
 import numpy as np
 
+from . import lookup
 from .errors import ModelError
 
 __all__ = ["TimeFunction", "constant", "ramp", "cosine", "step", "sine", "table", "evaluate", "integral"]
@@ -86,7 +87,7 @@ def evaluate(kind, p, t):
         return p[3] + p[0] * jnp.sin(p[1] * t + p[2])
     if kind == "table":
         n = p.shape[0] // 2
-        return jnp.interp(t, p[:n], p[n:])
+        return lookup.interp(t, p[:n], p[n:, None])[..., 0]
     raise ModelError(f"unknown time function kind {kind!r}")
 
 
@@ -122,8 +123,8 @@ def integral(kind, p, t):
 
         def F(tt):  # antiderivative with F(ts[0]) = 0
             tc = jnp.clip(tt, ts[0], ts[-1])
-            k = jnp.clip(jnp.searchsorted(ts, tc, side="right") - 1, 0, n - 2)
-            inside = cum[k] + 0.5 * (ys[k] + jnp.interp(tc, ts, ys)) * (tc - ts[k])
+            k = jnp.clip(lookup.count_at_or_below(ts, tc) - 1, 0, n - 2)
+            inside = cum[k] + 0.5 * (ys[k] + lookup.interp(tc, ts, ys[:, None])[..., 0]) * (tc - ts[k])
             return inside + ys[0] * jnp.minimum(tt - ts[0], 0.0) + ys[-1] * jnp.maximum(tt - ts[-1], 0.0)
 
         return F(t) - F(0.0)

@@ -88,6 +88,22 @@ def test_bands_hold_the_dense_jacobian_and_solve_stably(scene, border):
     assert backward < 1e-14
 
 
+@pytest.mark.parametrize("border", [False, True])
+def test_identity_factors_in_closed_form_equal_the_factorisation(scene, border):
+    """The placeholder factors (no elimination loop) are those of factorising the identity,
+    values and types; so are the dense ones."""
+    p = banded.plan(scene[1], border=border)
+    got, ref = banded.identity_factors(p), jax.jit(banded.factor)(banded.identity(p))
+    assert jax.tree_util.tree_structure(got) == jax.tree_util.tree_structure(ref)
+    for a, b in zip(jax.tree_util.tree_leaves(got), jax.tree_util.tree_leaves(ref)):
+        assert a.dtype == b.dtype
+        np.testing.assert_array_equal(a, b)
+    from jfvbeam import dense
+    for a, b in zip(dense.identity_factors(7), dense.lu_factor(jnp.eye(7))):
+        assert a.dtype == b.dtype
+        np.testing.assert_array_equal(a, b)
+
+
 def test_static_solution_equals_the_dense_one(scene):
     name, model, params, _ = scene
     d = jf.solve_static(model, params, newton_options=DENSE)

@@ -102,7 +102,7 @@ def node_bodies(model: Model, params: Params):
         return nodes, inertia.RigidBody(jnp.zeros(len(nodes)), jnp.zeros((len(nodes), 3)), jnp.zeros((len(nodes), 3, 3)))
     at = np.concatenate(at)
     total = [gather.add_at(N, at, jnp.concatenate([getattr(b, f) for b in parts])) for f in ("mass", "S", "J")]
-    return nodes, inertia.RigidBody(*(a[nodes] for a in total))
+    return nodes, inertia.RigidBody(*(gather.take(a, nodes) for a in total))
 
 
 class Derived(NamedTuple):
@@ -129,7 +129,7 @@ def load_amplitudes(model: Model, params: Params, t):
     amp = {k: jnp.ones(getattr(params.loads, k).shape[0]) for k in ("dead", "follower", "distributed")}
     for (cat, kind, rows), p in zip(model.load_time_groups, params.load_time):
         vals = jax.vmap(lambda pp: timefunctions.evaluate(kind, pp, t))(p)
-        amp[cat] = amp[cat].at[rows].set(vals)
+        amp[cat] = gather.put(amp[cat].shape[0], rows, vals, amp[cat])  # no scatter (a loop in the step)
     return LoadParams(*(getattr(params.loads, k) * amp[k][:, None] for k in ("dead", "follower", "distributed")))
 
 
@@ -163,11 +163,12 @@ def _local(ctx: _Ctx, z, kd):
 
 
 def _kin_data(ctx: _Ctx, st: State, hist, conn):
+    at = lambda a: gather.take(a, conn)  # noqa: E731
     if ctx.mode in ("static", "lin_v", "lin_a"):
-        return st.x[conn], st.R[conn]
+        return at(st.x), at(st.R)
     if ctx.mode == "step":
-        return st.x[conn], st.R[conn], jax.tree_util.tree_map(lambda a: a[conn], hist)
-    return st.x[conn], st.R[conn], hist.v[conn], hist.w[conn]
+        return at(st.x), at(st.R), jax.tree_util.tree_map(at, hist)
+    return at(st.x), at(st.R), at(hist.v), at(hist.w)
 
 
 def _node_dyn_term(ctx, conn, fn, data, st, hist, with_aux=False, fused=True, jacobian=None):
@@ -216,14 +217,15 @@ def _joint_terms(ctx: _Ctx, model: Model, params: Params, st: State, hist):
         nn, ne = kind.n_nodes, kind.n_equations
         n = len(ids)
         ref_nodes = nodes if nn == 2 else np.concatenate([nodes, nodes], 1)
-        x_ref, R_ref = st.x[ref_nodes], st.R[ref_nodes]
+        x_ref, R_ref = gather.take(st.x, ref_nodes), gather.take(st.R, ref_nodes)
         idx = np.concatenate([assembly.node_dofs(nodes), off + ne * np.arange(n)[:, None] + np.arange(ne)], 1)
         if ctx.mode in ("step", "static"):
             kernel, jacobian = joints.make_kernel(kind, ctx.t)
             terms.append(assembly.Term(idx, kernel, (x_ref, R_ref, d), jacobian))
         else:
             kernel, jacobian = _joint_accel_kernel(kind, ctx.t)
-            terms.append(assembly.Term(idx, kernel, (x_ref, R_ref, d, hist.v[ref_nodes], hist.w[ref_nodes]),
+            terms.append(assembly.Term(idx, kernel, (x_ref, R_ref, d, gather.take(hist.v, ref_nodes),
+                                                                 gather.take(hist.w, ref_nodes)),
                                        jacobian))
     return terms
 
@@ -464,7 +466,7 @@ def _energy(model, params, st, kin_all, sec_psi, dv: Derived):
     grav = dv.grav if model.has_gravity else None
     ke = jnp.zeros(())
     pe = jnp.zeros(())
-    take = lambda idx: jax.tree_util.tree_map(lambda a: a[idx], kin_all)
+    take = lambda idx: jax.tree_util.tree_map(lambda a: gather.take(a, idx), kin_all)  # noqa: E731
     if len(nodes):
         kn = take(nodes)
         ke = ke + jnp.sum(jax.vmap(inertia.body_kinetic_energy)(kn, bodies))
@@ -750,8 +752,8 @@ def _massless_rows(model: Model, params: Params, st: State, J, rhs):
     alt = jnp.where(damped[:, None], C[:n6], K[:n6])  # rows over all unknowns
     alt_rhs = jnp.where(damped, -K[:n6, :n6] @ qd, 0.0)
     # in the residual's sign convention (J = -M on the inertial rows): -alt y = -alt_rhs
-    J = J.at[:n6].set(jnp.where(massless[:, None], -alt, J[:n6]))
-    rhs = rhs.at[:n6].set(jnp.where(massless, -alt_rhs, rhs[:n6]))
+    J = jnp.concatenate([jnp.where(massless[:, None], -alt, J[:n6]), J[n6:]])
+    rhs = jnp.concatenate([jnp.where(massless, -alt_rhs, rhs[:n6]), rhs[n6:]])
     return J, rhs
 
 
@@ -777,7 +779,7 @@ def _banded_solution(terms, r0, J, dead, free, nz, plan):
     r0 = r0[free]
     f = banded.factor(J)
     sol = banded.solve_free(plan, f, -r0)
-    r1 = (assembly.residual(terms, jnp.zeros(nz).at[free].set(sol), batched_from=1)[0] + dead)[free]
+    r1 = (assembly.residual(terms, gather.put(nz, free, sol), batched_from=1)[0] + dead)[free]
     scale = jnp.maximum(jnp.max(jnp.abs(r0)), jnp.max(jnp.abs(r1 - r0)))
     inner = f.inner if isinstance(f, banded.BorderedLU) else f
     ok = (jnp.all(jnp.isfinite(sol)) & (jnp.max(jnp.abs(inner.inv)) < START_SINGULAR)
@@ -831,10 +833,10 @@ def _initial(model: Model, kind: str, params: Params, st: State, linear_solver: 
 
     sol = dense_start() if plan is None else _banded_start(terms, r, assembly.assemble(nz, blocks, plan), dead, free,
                                                                 nz, plan, dense_start)
-    y = jnp.zeros(nz).at[free].set(sol)
+    y = gather.put(nz, free, sol)
     acc = y[: 6 * N].reshape(N, 6)
     hist = integrators.initial_history(v0, w0, acc[:, :3], acc[:, 3:])
-    z = jnp.zeros(nz).at[6 * N:].set(y[6 * N:])
+    z = jnp.concatenate([jnp.zeros(6 * N), y[6 * N:]])
     # outputs at t = 0: section forces, joint reactions (B^T lambda) and violation
     E = model.n_beams
     _, auxs = assembly.residual(terms[:1], y) if E else (None, [None])

@@ -18,7 +18,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from .. import assembly, banded, programs
+from .. import assembly, banded, gather, programs
 from ..errors import SolverError, Status
 from ..model import LoadParams, Model, Params
 from ..newton import NewtonOptions, dof_weights, newton, solve_equilibrated
@@ -125,7 +125,7 @@ def _interp(a: LoadParams, b: LoadParams, lam):
 
 
 def _static_path(model: Model, opts: NewtonOptions, max_steps: int):
-    free = model.free_dofs
+    free, is_free = model.free_dofs, model.free_mask
     plan = banded.choose(model, opts.linear_solver)
     N, nz, nm = model.n_nodes, model.n_unknowns, model.n_multipliers
 
@@ -146,8 +146,8 @@ def _static_path(model: Model, opts: NewtonOptions, max_steps: int):
             # multipliers (totals, not increments) from the last converged step
             ratio = (lam_try - lam) / jnp.where(dlam_prev > 0, dlam_prev, 1.0)
             z_sec = jnp.concatenate([z_prev[: 6 * N] * ratio, z_prev[6 * N:]])
-            z_sec = jnp.zeros(nz).at[free].set(z_sec[free])
-            z_zero = jnp.zeros(nz).at[6 * N:].set(z_prev[6 * N:])
+            z_sec = jnp.where(is_free, z_sec, 0.0)
+            z_zero = jnp.concatenate([jnp.zeros(6 * N), z_prev[6 * N:]])
             # start from whichever of the secant predictor and the last state balances better
             # (the secant guess overshoots on strongly curving paths such as the roll-up)
             terms = _terms(model, params, st, lp)
@@ -156,7 +156,7 @@ def _static_path(model: Model, opts: NewtonOptions, max_steps: int):
             z0 = jnp.where(norm(z_sec) < norm(z_zero), z_sec, z_zero)
             res = newton(_rj(model, params, st, lp, plan), z0, free, wr, wq, opts, plan=plan)
             ok = res.status == Status.SUCCESS
-            z_prev = jnp.where(ok, res.q, z_prev.at[: 6 * N].set(0.0))
+            z_prev = jnp.where(ok, res.q, jnp.concatenate([jnp.zeros(6 * N), z_prev[6 * N:]]))
             dlam_prev = jnp.where(ok, lam_try - lam, 0.0)
             _, sec = evaluate(model, params, st._replace(loads=lp), res.q)
             new = advance(st, res.q[: 6 * N].reshape(N, 6), sec, lp)
@@ -167,7 +167,7 @@ def _static_path(model: Model, opts: NewtonOptions, max_steps: int):
             return st, lam, dlam_next, status, steps + 1, its + res.iterations, res.residual_norm, z_prev, dlam_prev
 
         init = (state, jnp.float64(0.0), jnp.float64(dlam0), jnp.int32(Status.SUCCESS), jnp.int32(0), jnp.int32(0),
-                jnp.float64(0.0), jnp.zeros(nz).at[6 * N:].set(state_multipliers(state, nm)), jnp.float64(0.0))
+                jnp.float64(0.0), jnp.concatenate([jnp.zeros(6 * N), state_multipliers(state, nm)]), jnp.float64(0.0))
         st, lam, dlam, status, steps, its, rn, z_last, _ = jax.lax.while_loop(cond, body, init)
         status = jnp.where((status == Status.SUCCESS) & (lam < 1.0), Status.STEP_TOO_SMALL, status)
         return _PathResult(st, status, lam, steps, its, rn, dlam, z_last[6 * N:])
@@ -247,7 +247,7 @@ def _linear_system(model: Model):
         r_ext, _ = assembly.residual(_terms(model, params, st, lp, with_beams=False, with_joints=False), z0)
         r_ext = r_ext + assembly.dead_load_vector(model, lp, model.n_unknowns)
         qf = solve_equilibrated(K[jnp.ix_(free, free)], -r_ext[free])
-        z = jnp.zeros(model.n_unknowns).at[free].set(qf)
+        z = gather.put(model.n_unknowns, free, qf)
         reac = -(K @ z + r_ext)[: 6 * model.n_nodes]
         q = z[: 6 * model.n_nodes]
         if model.n_beams:
@@ -321,7 +321,7 @@ def _total_increment(model: Model, params: Params, st: State, multipliers):
     q = jnp.concatenate([st.x - params.nodes.position, g_from_rotation(dR)], -1)
     angle = jnp.max(jnp.linalg.norm(rotvec_from_rotation(dR), axis=-1), initial=0.0)
     z = jnp.concatenate([q.reshape(-1), multipliers])
-    return jnp.zeros(model.n_unknowns).at[model.free_dofs].set(z[model.free_dofs]), angle
+    return jnp.where(model.free_mask, z, 0.0), angle
 
 
 def _equilibrium_root(model: Model, opts: NewtonOptions):
