@@ -50,20 +50,51 @@ def test_take_matches_indexing_and_is_one_gather():
     np.testing.assert_allclose(ct, jax.grad(lambda a: jnp.sum(a[idx] ** 2))(x[0]), rtol=1e-15)
 
 
-def test_no_scatter_in_a_time_step():
-    """The windmill's stepping loop assembles without scatters (each would be a while loop)."""
+@pytest.mark.parametrize("case", ["rigid", "elastic in air"])
+def test_no_scatter_or_search_loop_in_a_time_step_or_its_start(case):
+    """The windmill's stepping loop and its consistent start assemble without scatters (each
+    would be a while loop); in air, with a wind table and generator loads, the airfoil and
+    time-function tables add no search loop and Newton's placeholder factors no elimination
+    loop: the loops left are the run's, Newton's and the banded solver's own."""
     from jfvbeam.analyses import dynamic as D
     from jfvbeam.examples import windmill as W
     from jfvbeam.state import initial_state
     import jfvbeam as jf
 
-    model, params, _ = W.build_windmill("rigid", omega=30.0)
+    if case == "rigid":
+        model, params, _ = W.build_windmill("rigid", omega=30.0)
+    else:
+        model, params, _ = W.build_windmill("elastic", 20.0, wind=20.0, collective=0.03, generator_torque=300.0,
+                                            wind_time=jf.timefunctions.table((0.0, 3.0, 5.0), (1.0, 1.0, 1.25)))
     n_steps, n_out = D._check_run("ms", 0.005, 0.6, 0.01, 1)
-    opts = jf.NewtonOptions(rtol=1e-8, xtol=1e-8, max_iter=25, jacobian_reuse=30, keep_across_steps=True)
+    opts = jf.NewtonOptions(rtol=1e-8, xtol=1e-8, max_iter=25, jacobian_reuse=30, keep_across_steps=case == "rigid")
     kept = D.kept_factorization(model, opts)
     st0, h = initial_state(params), np.float64(0.005)
+    start = jax.make_jaxpr(lambda p, s, hh: D._initial_carry(model, "ms", p, s, hh, kept))(params, st0, h)
     carry = jax.eval_shape(lambda p, s, hh: D._initial_carry(model, "ms", p, s, hh, kept), params, st0, h)
     go = D._runner(model, "ms", opts, 1, n_out, n_steps, 6, False, False)
-    text = str(jax.make_jaxpr(go.resume)(params, carry, h, np.float64(0.6), np.int32(0), np.float64(np.inf),
-                                         np.int32(n_steps)))
-    assert "scatter" not in text
+    loop = jax.make_jaxpr(go.resume)(params, carry, h, np.float64(0.6), np.int32(0), np.float64(np.inf),
+                                     np.int32(n_steps))
+    for text in (str(start), str(loop)):
+        assert "scatter" not in text and "searchsorted" not in text and "_interp" not in text
+
+    def loops(j, where=()):
+        found = []
+        for e in j.eqns:
+            if e.primitive.name in ("while", "scan"):
+                tb = e.source_info.traceback
+                found.append({f.file_name.split("/")[-1] for f in (tb.frames if tb else []) if "jfvbeam" in f.file_name})
+            for v in e.params.values():
+                for x in (v if isinstance(v, (list, tuple)) else [v]):
+                    inner = x if hasattr(x, "eqns") else getattr(x, "jaxpr", None)
+                    if hasattr(inner, "eqns"):
+                        found += loops(inner)
+        return found
+
+    for files in loops(loop.jaxpr):
+        assert files & {"dynamic.py", "newton.py", "banded.py"}, files
+    n_banded = sum("banded.py" in f for f in loops(loop.jaxpr))
+    # the rigid windmill solves dense; the elastic one's banded loops: one factorisation (its
+    # elimination scan and the two sweeps of its border's solve) and one solve (two sweeps);
+    # a placeholder factorised like the others would add three more per Newton call
+    assert n_banded == (0 if case == "rigid" else 5)
