@@ -152,7 +152,7 @@ def residual(terms, z, batched_from: int | None = None, with_outs: bool = False)
         if batched_from is not None and takes_batched_path(t, batched_from):
             out, _, aux = _batched_jacobian(t, z, jacobian=False)
         else:
-            out, aux = jax.vmap(t.kernel)(gather.take(z, t.idx), t.data)
+            out, aux = jax.vmap(t.kernel)(z[t.idx], t.data)
         outs.append(out)
         auxs.append(aux)
     r = _sum_terms(terms, outs, z.shape[0])
@@ -265,9 +265,9 @@ def element_jacobians(terms, z, batched_from: int = BATCHED_MIN_ELEMENTS):
             out, Je, aux = _batched_jacobian(t, z)
         else:
             if t.jacobian is not None:  # closed form
-                Je, out, aux = jax.vmap(t.jacobian)(gather.take(z, t.idx), t.data)
+                Je, out, aux = jax.vmap(t.jacobian)(z[t.idx], t.data)
             else:
-                Je, (out, aux) = jax.vmap(jax.jacfwd(f, has_aux=True))(gather.take(z, t.idx), t.data)
+                Je, (out, aux) = jax.vmap(jax.jacfwd(f, has_aux=True))(z[t.idx], t.data)
             Je = ElementJacobians(t.idx, Je.reshape(-1), None)
         outs.append(out)
         blocks.append(Je)

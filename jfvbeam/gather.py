@@ -12,7 +12,6 @@ windmill's time loop had 20 such loops, each assembly of a term's residual or Ja
 
 from __future__ import annotations
 
-import jax
 import jax.numpy as jnp
 import numpy as np
 
@@ -40,17 +39,6 @@ def add_at(n: int, idx, values):
         src = np.where(counts > k, order[np.minimum(starts + k, order.size - 1)], m).astype(np.int32)
         out = v[src] if out is None else out + v[src]
     return out
-
-
-def take(a, idx):
-    """``a[idx]`` for static non-negative ints ``idx`` (any shape) into ``a``'s leading
-    axis: one gather (plain indexing adds the wrap-around of negative indices, 3 more
-    operations per use)."""
-    idx = np.asarray(idx, np.int32)
-    dims = jax.lax.GatherDimensionNumbers(offset_dims=tuple(range(idx.ndim, idx.ndim + a.ndim - 1)),
-                                          collapsed_slice_dims=(0,), start_index_map=(0,))
-    return jax.lax.gather(a, idx[..., None], dims, (1,) + a.shape[1:],
-                          mode=jax.lax.GatherScatterMode.PROMISE_IN_BOUNDS)
 
 
 def put(n: int, idx, values, base=None):

@@ -15,8 +15,6 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from .gather import take
-
 
 def _rows(table, i):
     """``table[i]`` for traced ints ``i`` (any shape) known to be in bounds: one gather."""
@@ -46,6 +44,6 @@ def interp(x, xp, fp):
     dx0 = jnp.abs(dx) <= np.spacing(np.finfo(dx.dtype).eps)
     w = ((x - x0) / jnp.where(dx0, 1.0, dx))[..., None]
     f = jnp.where(dx0[..., None], f0, f0 + w * (hi[..., 1:] - f0))
-    ends = take(rows, np.array([0, n - 1]))  # (2, 1 + m): the first and last rows
+    ends = rows[np.array([0, n - 1])]  # (2, 1 + m): the first and last rows
     f = jnp.where((x < ends[0, 0])[..., None], ends[0, 1:], f)
     return jnp.where((x > ends[1, 0])[..., None], ends[1, 1:], f)

@@ -34,22 +34,6 @@ def test_add_at_two_dimensional_indices():
     np.testing.assert_array_equal(gather.add_at(9, idx, v), jnp.zeros((9, 2)).at[idx].add(v))
 
 
-def test_take_matches_indexing_and_is_one_gather():
-    rng = np.random.default_rng(3)
-    for shape, idx in [((7,), rng.integers(0, 7, size=(4, 3))), ((5, 3, 3), rng.integers(0, 5, size=(6,))),
-                       ((4, 2), np.zeros((0, 2), int))]:
-        a = jnp.asarray(rng.standard_normal(shape))
-        got = gather.take(a, idx)
-        assert got.shape == a[idx].shape
-        np.testing.assert_array_equal(got, a[idx])
-        eqns = jax.make_jaxpr(lambda a: gather.take(a, idx))(a).jaxpr.eqns
-        assert [e.primitive.name for e in eqns] == ["gather"]
-    x, idx = jnp.asarray(rng.standard_normal((3, 7))), rng.integers(0, 7, size=(4, 3))  # vmapped, differentiated
-    np.testing.assert_array_equal(jax.vmap(lambda r: gather.take(r, idx))(x), x[:, idx])
-    ct = jax.grad(lambda a: jnp.sum(gather.take(a, idx) ** 2))(x[0])
-    np.testing.assert_allclose(ct, jax.grad(lambda a: jnp.sum(a[idx] ** 2))(x[0]), rtol=1e-15)
-
-
 @pytest.mark.parametrize("case", ["rigid", "elastic in air"])
 def test_no_scatter_or_search_loop_in_a_time_step_or_its_start(case):
     """The windmill's stepping loop and its consistent start assemble without scatters (each

@@ -102,7 +102,7 @@ def node_bodies(model: Model, params: Params):
         return nodes, inertia.RigidBody(jnp.zeros(len(nodes)), jnp.zeros((len(nodes), 3)), jnp.zeros((len(nodes), 3, 3)))
     at = np.concatenate(at)
     total = [gather.add_at(N, at, jnp.concatenate([getattr(b, f) for b in parts])) for f in ("mass", "S", "J")]
-    return nodes, inertia.RigidBody(*(gather.take(a, nodes) for a in total))
+    return nodes, inertia.RigidBody(*(a[nodes] for a in total))
 
 
 class Derived(NamedTuple):
@@ -163,12 +163,11 @@ def _local(ctx: _Ctx, z, kd):
 
 
 def _kin_data(ctx: _Ctx, st: State, hist, conn):
-    at = lambda a: gather.take(a, conn)  # noqa: E731
     if ctx.mode in ("static", "lin_v", "lin_a"):
-        return at(st.x), at(st.R)
+        return st.x[conn], st.R[conn]
     if ctx.mode == "step":
-        return at(st.x), at(st.R), jax.tree_util.tree_map(at, hist)
-    return at(st.x), at(st.R), at(hist.v), at(hist.w)
+        return st.x[conn], st.R[conn], jax.tree_util.tree_map(lambda a: a[conn], hist)
+    return st.x[conn], st.R[conn], hist.v[conn], hist.w[conn]
 
 
 def _node_dyn_term(ctx, conn, fn, data, st, hist, with_aux=False, fused=True, jacobian=None):
@@ -217,15 +216,14 @@ def _joint_terms(ctx: _Ctx, model: Model, params: Params, st: State, hist):
         nn, ne = kind.n_nodes, kind.n_equations
         n = len(ids)
         ref_nodes = nodes if nn == 2 else np.concatenate([nodes, nodes], 1)
-        x_ref, R_ref = gather.take(st.x, ref_nodes), gather.take(st.R, ref_nodes)
+        x_ref, R_ref = st.x[ref_nodes], st.R[ref_nodes]
         idx = np.concatenate([assembly.node_dofs(nodes), off + ne * np.arange(n)[:, None] + np.arange(ne)], 1)
         if ctx.mode in ("step", "static"):
             kernel, jacobian = joints.make_kernel(kind, ctx.t)
             terms.append(assembly.Term(idx, kernel, (x_ref, R_ref, d), jacobian))
         else:
             kernel, jacobian = _joint_accel_kernel(kind, ctx.t)
-            terms.append(assembly.Term(idx, kernel, (x_ref, R_ref, d, gather.take(hist.v, ref_nodes),
-                                                                 gather.take(hist.w, ref_nodes)),
+            terms.append(assembly.Term(idx, kernel, (x_ref, R_ref, d, hist.v[ref_nodes], hist.w[ref_nodes]),
                                        jacobian))
     return terms
 
@@ -466,7 +464,7 @@ def _energy(model, params, st, kin_all, sec_psi, dv: Derived):
     grav = dv.grav if model.has_gravity else None
     ke = jnp.zeros(())
     pe = jnp.zeros(())
-    take = lambda idx: jax.tree_util.tree_map(lambda a: gather.take(a, idx), kin_all)  # noqa: E731
+    take = lambda idx: jax.tree_util.tree_map(lambda a: a[idx], kin_all)
     if len(nodes):
         kn = take(nodes)
         ke = ke + jnp.sum(jax.vmap(inertia.body_kinetic_energy)(kn, bodies))
