@@ -6,7 +6,9 @@ buffers, and XLA's loop simplification iterating over one more nesting level) an
 interpolation of several columns runs one search per column.  Here the interval is the
 count of table abscissae at or below the point (the index ``searchsorted(...,
 side="right")`` returns), shared by every column, and the rows are fetched with one
-gather; the arithmetic is ``jnp.interp``'s, so the values are the same bits.
+gather; the arithmetic is ``jnp.interp``'s, so the values are the same bits (for ``x``
+not NaN: a NaN counts no abscissa where ``searchsorted`` places it last; both give NaN
+on a strictly increasing table, as the airfoil and time-function tables are).
 """
 
 from __future__ import annotations
@@ -26,14 +28,15 @@ def _rows(table, i):
 
 def count_at_or_below(xp, x):
     """Number of entries of the increasing ``xp`` (n,) at or below each ``x`` (any shape):
-    ``jnp.searchsorted(xp, x, side="right")`` without its loop."""
-    return jnp.sum(xp <= x[..., None], -1)
+    ``jnp.searchsorted(xp, x, side="right")`` without its loop (``x`` not NaN)."""
+    return jnp.sum(xp <= jnp.asarray(x)[..., None], -1)
 
 
 def interp(x, xp, fp):
     """``jnp.interp(x, xp, fp[:, j])`` for every column ``j`` of ``fp`` (n, m), shape
     ``x.shape + (m,)``: linear between the rows, the end values outside ``[xp[0], xp[-1]]``;
-    ``xp`` (n,) increasing, n >= 2; differentiable in ``x``, ``xp`` and ``fp``."""
+    ``xp`` (n,) increasing, n >= 2, floating point like ``fp``; differentiable in ``x``,
+    ``xp`` and ``fp``."""
     x = jnp.asarray(x)
     n = xp.shape[0]
     i = jnp.clip(count_at_or_below(xp, x), 1, n - 1)

@@ -62,12 +62,14 @@ def test_no_scatter_or_search_loop_in_a_time_step_or_its_start(case):
     for text in (str(start), str(loop)):
         assert "scatter" not in text and "searchsorted" not in text and "_interp" not in text
 
-    def loops(j, where=()):
+    def loops(j):
+        """File of the innermost library frame of every loop in ``j``, nested ones included."""
         found = []
         for e in j.eqns:
             if e.primitive.name in ("while", "scan"):
                 tb = e.source_info.traceback
-                found.append({f.file_name.split("/")[-1] for f in (tb.frames if tb else []) if "jfvbeam" in f.file_name})
+                files = [f.file_name.split("/")[-1] for f in (tb.frames if tb else []) if "/jfvbeam/" in f.file_name]
+                found.append(files[0] if files else None)
             for v in e.params.values():
                 for x in (v if isinstance(v, (list, tuple)) else [v]):
                     inner = x if hasattr(x, "eqns") else getattr(x, "jaxpr", None)
@@ -75,9 +77,9 @@ def test_no_scatter_or_search_loop_in_a_time_step_or_its_start(case):
                         found += loops(inner)
         return found
 
-    for files in loops(loop.jaxpr):
-        assert files & {"dynamic.py", "newton.py", "banded.py"}, files
-    n_banded = sum("banded.py" in f for f in loops(loop.jaxpr))
+    for where in loops(start.jaxpr) + loops(loop.jaxpr):
+        assert where in ("dynamic.py", "newton.py", "banded.py"), f"a loop from {where or 'a jitted JAX function'}"
+    n_banded = loops(loop.jaxpr).count("banded.py")
     # the rigid windmill solves dense; the elastic one's banded loops: one factorisation (its
     # elimination scan and the two sweeps of its border's solve) and one solve (two sweeps);
     # a placeholder factorised like the others would add three more per Newton call

@@ -21,10 +21,23 @@ def test_interp_equals_numpy_and_jax_interp_bit_for_bit():
         assert got.shape == (x.size, 3)
         for j in range(3):
             np.testing.assert_array_equal(got[:, j], np.asarray(jnp.interp(x, xp, fp[:, j])))
-            if trial % 4:  # numpy's interp: its own arithmetic (round-off), another side of a jump
-                np.testing.assert_allclose(got[:, j], np.interp(x, xp, fp[:, j]), rtol=0, atol=1e-15 * 8)
+            if trial % 4:  # numpy's interp: its own arithmetic (a few ulp), another side of a jump
+                scale = np.abs(fp[:, j]).max()
+                np.testing.assert_allclose(got[:, j], np.interp(x, xp, fp[:, j]), rtol=0, atol=4e-16 * scale)
         np.testing.assert_array_equal(lookup.count_at_or_below(jnp.asarray(xp), jnp.asarray(x)),
                                       np.searchsorted(xp, x, side="right"))
+
+
+def test_interp_shapes_jit_and_vmap():
+    xp, fp = jnp.asarray([0.0, 1.0, 2.5]), jnp.asarray([[1.0, -2.0], [3.0, 0.5], [2.0, 2.0]])
+    x = jnp.asarray([[0.2, 1.9], [-1.0, 3.0]])
+    got = jax.jit(lookup.interp)(x, xp, fp)
+    assert got.shape == (2, 2, 2)
+    np.testing.assert_array_equal(got[..., 1], jnp.interp(x, xp, fp[:, 1]))
+    np.testing.assert_array_equal(lookup.interp(1.25, xp, fp), [jnp.interp(1.25, xp, fp[:, j]) for j in range(2)])
+    tables = jnp.stack([fp, 2.0 * fp])  # one table per design, vmapped
+    np.testing.assert_array_equal(jax.vmap(lambda f: lookup.interp(x, xp, f))(tables)[1], 2.0 * got)
+    assert np.isnan(lookup.interp(jnp.nan, xp, fp)).all()  # strictly increasing table: NaN in, NaN out
 
 
 def test_interp_has_no_loop_and_differentiates_like_jnp_interp():
