@@ -156,7 +156,7 @@ def _static_path(model: Model, opts: NewtonOptions, max_steps: int):
             z0 = jnp.where(norm(z_sec) < norm(z_zero), z_sec, z_zero)
             res = newton(_rj(model, params, st, lp, plan), z0, free, wr, wq, opts, plan=plan)
             ok = res.status == Status.SUCCESS
-            z_prev = jnp.where(ok, res.q, jnp.concatenate([jnp.zeros(6 * N), z_prev[6 * N:]]))
+            z_prev = jnp.where(ok, res.q, z_zero)  # failed: keep the multipliers, drop the increments
             dlam_prev = jnp.where(ok, lam_try - lam, 0.0)
             _, sec = evaluate(model, params, st._replace(loads=lp), res.q)
             new = advance(st, res.q[: 6 * N].reshape(N, 6), sec, lp)
