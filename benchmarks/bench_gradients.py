@@ -181,7 +181,7 @@ def main():
               f"speed-up {r['speedup']:.2f} (compile {r['compile_s']:.1f} s)")
     os.makedirs(os.path.join(HERE, "results"), exist_ok=True)
     name = "bench_gradients" + (f"_{args.only}" if args.only else "") + (
-        f"_{args.cpu_devices}dev" if args.cpu_devices > 1 else "")
+        f"_{args.cpu_devices}dev" if args.cpu_devices > 1 else "") + ("_quick" if args.quick else "")
     with open(os.path.join(HERE, "results", name + ".json"), "w") as fh:
         json.dump(res, fh, indent=1)
 

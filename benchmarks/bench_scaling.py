@@ -141,7 +141,7 @@ def main():
     print("log-log slope of the banded iteration time over N >= 100:",
           ", ".join(f"{k} {v:.2f}" for k, v in slopes.items()))
     os.makedirs(os.path.join(HERE, "results"), exist_ok=True)
-    with open(os.path.join(HERE, "results", "bench_scaling.json"), "w") as fh:
+    with open(os.path.join(HERE, "results", "bench_scaling" + ("_quick" if args.quick else "") + ".json"), "w") as fh:
         json.dump(dict(rows=rows, slopes=slopes, device=str(jax.devices()[0]), quick=args.quick), fh, indent=1)
     try:
         import matplotlib
@@ -168,7 +168,7 @@ def main():
         a.grid(alpha=0.3, which="both")
         a.legend(fontsize=8)
     fig.tight_layout()
-    fig.savefig(os.path.join(HERE, "results", "bench_scaling.png"), dpi=110)
+    fig.savefig(os.path.join(HERE, "results", "bench_scaling" + ("_quick" if args.quick else "") + ".png"), dpi=110)
 
 
 if __name__ == "__main__":

@@ -1,6 +1,10 @@
 """The windmill's stepping loop as ``simulate`` builds it with its default Newton options (1 s
 at dt = 0.005 s, outputs every 2 steps), for the probes that trace, lower or compile it alone
-(``loop_program.py``, ``quick_compile_ab.py``)."""
+(``loop_program.py``, ``quick_compile_ab.py``, ``newton_ab.py``).  ``LOOP_OPTS='<json>'``
+changes those options (e.g. ``{"linear_solver": "dense"}``); before session 28 the probes
+built the loop with ``NewtonOptions()`` (full Newton)."""
+import inspect
+import json
 import os
 import sys
 
@@ -21,7 +25,8 @@ def windmill_loop(blades, air):
     model, params, _ = _windmill(blades, air)
     n_steps, n_out = D._check_run("ms", 0.005, 0.6, 1.0, 2)
     st0, h = initial_state(params), jnp.float64(0.005)
-    opts = jf.NewtonOptions()
+    opts = inspect.signature(jf.simulate).parameters["newton_options"].default
+    opts = opts._replace(**json.loads(os.environ.get("LOOP_OPTS", "{}")))
     kept = D.kept_factorization(model, opts)
     carry = jax.eval_shape(lambda p, s, hh: D._initial_carry(model, "ms", p, s, hh, kept), params, st0, h)
     go = D._runner(model, "ms", opts, 2, n_out, n_steps, 6, False, False)

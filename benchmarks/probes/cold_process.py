@@ -6,7 +6,10 @@ aerodynamic torque, which sets the generator's), and of the first ``simulate`` c
 dt = 0.005 s), each with its CPU seconds, and the XLA programs compiled while building.
 The caches are off (``JFVBEAM_NO_CACHE=1``) unless ``JFVBEAM_CACHE_DIR`` is set: run twice
 with a new directory for a user's first process (empty caches) and the next one.  Compare
-two trees side by side with ``PYTHONPATH=<tree> python ...``."""
+two trees side by side with ``PYTHONPATH=<tree> python ...``.  ``NEWTON='<json>'`` changes
+``simulate``'s default Newton options (e.g. ``{"linear_solver": "dense"}``)."""
+import inspect
+import json
 import logging
 import os
 import sys
@@ -43,6 +46,9 @@ t2, c2 = time.perf_counter(), time.process_time()
 built = len(_compiles)
 jax.config.update("jax_log_compiles", False)
 opts = {} if defaults else dict(newton_options=jf.NewtonOptions(jacobian_reuse=2))
+if os.environ.get("NEWTON"):  # e.g. NEWTON='{"linear_solver": "dense"}': simulate's default Newton options, changed
+    default = inspect.signature(jf.simulate).parameters["newton_options"].default
+    opts = dict(newton_options=default._replace(**json.loads(os.environ["NEWTON"])))
 s = jf.simulate(model, params, 1.0, 0.005, save_every=2, **opts)
 t3, c3 = time.perf_counter(), time.process_time()
 print(f"{jf.__file__.split('/jfvbeam/')[0]} {blades}{' in air' if air else ''}{' (defaults)' if defaults else ''}: "

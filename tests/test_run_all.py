@@ -1,0 +1,34 @@
+"""The one command for every benchmark (``benchmarks/run_all.py``): its headline table read
+from result files of known content, and its refusal of an unknown script name.  No
+benchmark runs here (they time themselves; ``benchmarks/README.md``)."""
+import json
+import os
+import subprocess
+import sys
+
+RUN_ALL = os.path.join(os.path.dirname(__file__), "..", "benchmarks", "run_all.py")
+
+
+def _run(*args):
+    return subprocess.run([sys.executable, RUN_ALL, *args], capture_output=True, text=True, timeout=60)
+
+
+def test_headlines_come_from_the_result_files(tmp_path):
+    (tmp_path / "bench_scaling.json").write_text(json.dumps(dict(
+        slopes=dict(chain=1.03, tree=1.07),
+        rows=[dict(topology="chain", N=10000, solver="banded", iteration_s=0.2, elements_s=0.03),
+              dict(topology="chain", N=100, solver="banded", iteration_s=0.002, elements_s=0.0003)])))
+    (tmp_path / "bench_windmill.json").write_text(json.dumps(dict(
+        cost=[dict(blades="elastic", air=True, s_per_simulated_s=0.312)])))
+    r = _run("--summary-only", "--results", str(tmp_path))
+    assert r.returncode == 0, r.stderr
+    assert "chain 1.03, tree 1.07" in r.stdout
+    assert "chain N = 10000: Newton iteration; residual + Jacobian per element: 200 ms, 3 us" in r.stdout
+    assert "elastic blades in air: s per simulated s: 0.312" in r.stdout
+    assert "dynamics" not in r.stdout  # no file, no line
+
+
+def test_an_unknown_script_is_refused_by_name():
+    r = _run("--only", "static,windmil")
+    assert r.returncode == 2
+    assert "unknown script(s) ['windmil']" in r.stderr
