@@ -30,6 +30,13 @@ Every measurement runs in its own Python process (this script starts them with
   ``jfvbeam.beam`` / ``inertia`` / ``joint`` / ``aero`` / ``load``); and the compile time of
   two pieces alone: one residual + Jacobian of the step equations, and the consistent
   initial accelerations (private API, :mod:`jfvbeam.analyses.dynamic` internals).
+* **first call** (what a user waits for): ``benchmarks/probes/cold_process.py <blades> [air]
+  defaults`` run as a user would, with the library's defaults (tiered loops, ``simulate``'s
+  Newton options): the first
+  ``simulate`` call of 1 s at dt = 0.005 s with the caches off, in ``rounds`` alternating
+  rounds over the windmills (the machine drifts), and from a new cache folder in three
+  processes in a row (empty caches, then what the first wrote, then what the second
+  compiled). The issue's target is 5 s.
 * **cantilever** (8 beams, lumped inertia, clamped, tip force, 600 steps of 1 ms): the
   wall time per step (median of 7 calls) in a fresh process, and in a process that first
   built, compiled and ran a rigid-blade windmill in air (joints, rigid bodies, strips;
@@ -285,6 +292,47 @@ def run_worker(spec, cache_dir=None):
     return out
 
 
+_FIRST_CALL = re.compile(r"first call ([0-9.]+) s \(CPU ([0-9.]+)\); in all ([0-9.]+) s")
+
+
+def user_first_call(blades, air, cache_dir=None):
+    """``cold_process.py`` in a process with the user's environment: the first call's wall
+    and CPU seconds and the whole process's (import, build, first call)."""
+    env = {k: v for k, v in os.environ.items() if k not in ("JFVBEAM_TIERED", "JFVBEAM_NO_CACHE", "JFVBEAM_CACHE_DIR")}
+    if cache_dir is not None:
+        env["JFVBEAM_CACHE_DIR"] = cache_dir
+    env["PYTHONPATH"] = ROOT + os.pathsep + env.get("PYTHONPATH", "")
+    args = [sys.executable, os.path.join(HERE, "probes", "cold_process.py"), blades] + (["air"] if air else []) + ["defaults"]
+    r = subprocess.run(args, capture_output=True, text=True, env=env, cwd=ROOT)
+    m = _FIRST_CALL.search(r.stdout)
+    if r.returncode != 0 or m is None:
+        raise RuntimeError(f"cold_process.py {blades} {'air' if air else ''} failed:\n{r.stdout[-2000:]}{r.stderr[-4000:]}")
+    return dict(first_call_s=float(m.group(1)), first_call_cpu_s=float(m.group(2)), process_s=float(m.group(3)))
+
+
+def first_calls(configs, rounds, tmp):
+    """The user's first ``simulate`` call per windmill: ``rounds`` alternating rounds with
+    the caches off, then three processes in a row on a new cache folder."""
+    import numpy as np
+
+    out = {(b, a): dict(blades=b, air=a, caches_off=[], new_cache_folder=[]) for b, a in configs}
+    for _ in range(rounds):
+        for b, a in configs:
+            out[(b, a)]["caches_off"].append(user_first_call(b, a))
+    for b, a in configs:
+        folder = os.path.join(tmp, f"user_{b}_{'air' if a else 'vacuo'}")
+        os.makedirs(folder)
+        out[(b, a)]["new_cache_folder"] = [user_first_call(b, a, folder) for _ in range(3)]
+    for row in out.values():
+        s = [r["first_call_s"] for r in row["caches_off"]]
+        row["caches_off_median_s"], row["caches_off_min_s"], row["caches_off_max_s"] = (
+            float(np.median(s)), min(s), max(s))
+        print(f"{row['blades']:8s} {'air' if row['air'] else 'vacuo':6s} first call, caches off: "
+              f"{' '.join(f'{x:.2f}' for x in s)} s (median {row['caches_off_median_s']:.2f}); new cache folder, "
+              f"processes 1-3: {' '.join('%.2f' % r['first_call_s'] for r in row['new_cache_folder'])} s", flush=True)
+    return list(out.values())
+
+
 def _cache_size(d):
     n, size = 0, 0
     for root, _, files in os.walk(d):
@@ -330,6 +378,7 @@ def main():
                   f"lower {bd['lower_s']:.1f} s + XLA {bd['compile_s']:.1f} s", flush=True)
             if blades == "rigid" and air:
                 cache_rigid_air = cache
+        res["first_call"] = first_calls(configs, rounds, tmp)
         # cantilever with / without the other kinds, alternated; the windmill from the warm cache
         ccache = cache_rigid_air or os.path.join(tmp, "cantilever")
         os.makedirs(ccache, exist_ok=True)

@@ -17,7 +17,9 @@ entries, *jvp* one forward-mode directional derivative.  Times are medians of 5 
 compilation (compile times are reported apart).  Memory: XLA's temporary buffer size of
 the compiled reverse-mode gradient (``compiled.memory_analysis()``).  Batches: ``vmap`` of
 the static solve over B stiffness variants against B sequential calls of the compiled
-single solve.  Writes ``benchmarks/results/bench_gradients.json``.
+single solve.  Writes ``benchmarks/results/bench_gradients.json`` and the log-log plot
+``bench_gradients.png`` (``_quick`` with ``--quick``): forward, gradient and jvp times
+against the number of parameters.
 """
 
 from __future__ import annotations
@@ -145,6 +147,38 @@ def batches(n, sizes):
     return rows
 
 
+def plot(ratios, path):
+    """Log-log plot of the ``ratios`` rows: forward, reverse-mode gradient and jvp times
+    against the parameters, per kind of analysis.  False without matplotlib or rows."""
+    try:
+        import matplotlib
+
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+        import matplotlib.ticker  # noqa: F401
+    except ImportError:
+        return False
+    kinds = list(dict.fromkeys(r["kind"] for r in ratios))
+    if not kinds:
+        return False
+    fig, ax = plt.subplots(1, len(kinds), figsize=(4.2 * len(kinds), 3.8), squeeze=False)
+    for a, kind in zip(ax[0], kinds):
+        rs = [r for r in ratios if r["kind"] == kind]
+        p = [r["parameters"] for r in rs]
+        for key, style, label in (("forward_s", "o-", "forward"), ("grad_s", "s-", "gradient (reverse)"),
+                                  ("jvp_s", "^--", "jvp (one direction)")):
+            a.loglog(p, [r[key] for r in rs], style, label=label)
+        a.set(xlabel="stiffness parameters", ylabel="time [s]", title=f"{kind}: run time (compile apart)")
+        a.grid(True, which="both", alpha=0.3)
+        a.xaxis.set_minor_formatter(matplotlib.ticker.NullFormatter())
+        a.set_xticks(p, [str(v) for v in p])  # the parameter counts measured
+        a.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return True
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--quick", action="store_true")
@@ -184,6 +218,8 @@ def main():
         f"_{args.cpu_devices}dev" if args.cpu_devices > 1 else "") + ("_quick" if args.quick else "")
     with open(os.path.join(HERE, "results", name + ".json"), "w") as fh:
         json.dump(res, fh, indent=1)
+    if plot(res["ratios"], os.path.join(HERE, "results", name + ".png")):
+        print(f"wrote {os.path.join('benchmarks', 'results', name + '.png')}")
 
 
 if __name__ == "__main__":

@@ -15,7 +15,8 @@ lowers bending mode n by about ``(beta_n L)^2 EI / (2 GA L^2)`` = 2e-5, 1.1e-4, 
 the floor the bending errors converge to (rotary inertia is negligible, 1e-7).  *time* is the median of 3
 calls of ``solve_modes`` after the first (compile = first - median); it includes the
 linearisation (jacfwd, jitted) and the dense eigensolution (numpy, O(n^3)).
-Writes ``benchmarks/results/bench_modal.json``.
+Writes ``benchmarks/results/bench_modal.json`` and the log-log plot ``bench_modal.png``
+(``_quick`` with ``--quick``): the frequency errors against N and the time against the dofs.
 """
 
 from __future__ import annotations
@@ -68,6 +69,38 @@ def row(n, inertia):
                 torsion_rel_err=float(tors[0] / exact_t - 1) if tors.size else None)
 
 
+def plot(rows, path):
+    """Log-log plot of ``rows``: |relative error| of bending 1-3 and torsion against N, per
+    inertia, and the time of a modal analysis against the free dofs.  False without matplotlib."""
+    try:
+        import matplotlib
+
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+    except ImportError:
+        return False
+    fig, ax = plt.subplots(1, 2, figsize=(11, 4.2))
+    for inertia, style in (("lumped", "o-"), ("consistent", "s--")):
+        rs = [r for r in rows if r["inertia"] == inertia]
+        n = [r["N"] for r in rs]
+        for k in range(3):
+            e = [abs(r["bending_rel_err"][k]) if len(r["bending_rel_err"]) > k else np.nan for r in rs]
+            ax[0].loglog(n, e, style, label=f"bending {k + 1}, {inertia}")
+        ax[0].loglog(n, [abs(r["torsion_rel_err"]) if r["torsion_rel_err"] else np.nan for r in rs], style,
+                     color="k", label=f"torsion, {inertia}")
+        ax[1].loglog([r["dofs"] for r in rs], [r["time_s"] for r in rs], style, label=inertia)
+    ax[0].set(xlabel="elements N", ylabel="|relative frequency error|", title="cantilever modes against analytic")
+    ax[1].set(xlabel="free dofs", ylabel="solve_modes time [s]", title="time of a modal analysis (compile apart)")
+    ax[0].legend(fontsize=7)
+    ax[1].legend(fontsize=8)
+    for a in ax:
+        a.grid(True, which="both", alpha=0.3)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return True
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--quick", action="store_true")
@@ -96,6 +129,9 @@ def main(argv=None):
         json.dump(dict(command="python benchmarks/bench_modal.py" + (" --quick" if a.quick else ""),
                        date=time.strftime("%Y-%m-%d %H:%M:%S"), rows=rows), fh, indent=1)
     print(f"wrote {path}")
+    png = path[:-len(".json")] + ".png"
+    if plot(rows, png):
+        print(f"wrote {png}")
 
 
 if __name__ == "__main__":

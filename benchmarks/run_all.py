@@ -92,9 +92,15 @@ def headlines(quick: bool, folder: str = RESULTS):
                          _fmt(r.get("s_per_simulated_s"))))
     d = _load(folder, f"bench_compile{q}.json")
     if d:
+        for r in d.get("first_call", []):
+            rows.append(("compile", f"{r['blades']} windmill{' in air' if r['air'] else ''}: first simulate call "
+                         "(defaults), caches off, median (range) / from the caches (3rd process)",
+                         f"{_fmt(r['caches_off_median_s'])} ({_fmt(r['caches_off_min_s'])}-"
+                         f"{_fmt(r['caches_off_max_s'])}) / {_fmt(r['new_cache_folder'][-1]['first_call_s'])} s"))
         for r in d.get("windmill", []):
-            rows.append(("compile", f"{r['blades']} windmill{' in air' if r['air'] else ''}: first call cold / cached",
-                         f"{_fmt(r['cold']['first_call_s'])} / {_fmt(r['warm']['first_call_s'])} s"))
+            rows.append(("compile", f"{r['blades']} windmill{' in air' if r['air'] else ''}: compile with "
+                         "jacobian_reuse=2, empty cache / its second process",
+                         f"{_fmt(r['cold']['compile_s'])} / {_fmt(r['warm']['compile_s'])} s"))
     d = _load(folder, f"bench_modal{q}.json")
     if d and d.get("rows"):
         r = max(d["rows"], key=lambda r: r["N"])
