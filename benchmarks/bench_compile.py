@@ -272,15 +272,20 @@ def cantilever_summary(fresh, after, cold):
 # ------------------------------------------------------------------------------------
 # driver
 # ------------------------------------------------------------------------------------
-def run_worker(spec, cache_dir=None):
-    env = dict(os.environ)
-    env.pop("JFVBEAM_NO_CACHE", None)
-    env.pop("JFVBEAM_CACHE_DIR", None)
+def _child_env(cache_dir=None, drop=()):
+    """This process's environment for a measured child: the caches off (``cache_dir``
+    None) or in ``cache_dir``, the variables ``drop`` removed, the repository importable."""
+    env = {k: v for k, v in os.environ.items() if k not in ("JFVBEAM_NO_CACHE", "JFVBEAM_CACHE_DIR") + tuple(drop)}
     if cache_dir is None:
         env["JFVBEAM_NO_CACHE"] = "1"
     else:
         env["JFVBEAM_CACHE_DIR"] = cache_dir
     env["PYTHONPATH"] = ROOT + os.pathsep + env.get("PYTHONPATH", "")
+    return env
+
+
+def run_worker(spec, cache_dir=None):
+    env = _child_env(cache_dir)
     t0 = time.perf_counter()
     r = subprocess.run([sys.executable, os.path.abspath(__file__), "--worker", json.dumps(spec)], capture_output=True,
                        text=True, env=env, cwd=ROOT)
@@ -298,10 +303,7 @@ _FIRST_CALL = re.compile(r"first call ([0-9.]+) s \(CPU ([0-9.]+)\); in all ([0-
 def user_first_call(blades, air, cache_dir=None):
     """``cold_process.py`` in a process with the user's environment: the first call's wall
     and CPU seconds and the whole process's (import, build, first call)."""
-    env = {k: v for k, v in os.environ.items() if k not in ("JFVBEAM_TIERED", "JFVBEAM_NO_CACHE", "JFVBEAM_CACHE_DIR")}
-    if cache_dir is not None:
-        env["JFVBEAM_CACHE_DIR"] = cache_dir
-    env["PYTHONPATH"] = ROOT + os.pathsep + env.get("PYTHONPATH", "")
+    env = _child_env(cache_dir, drop=("JFVBEAM_TIERED",))
     args = [sys.executable, os.path.join(HERE, "probes", "cold_process.py"), blades] + (["air"] if air else []) + ["defaults"]
     r = subprocess.run(args, capture_output=True, text=True, env=env, cwd=ROOT)
     m = _FIRST_CALL.search(r.stdout)
