@@ -42,12 +42,15 @@ cache's are (they are unpickled): keep the folder private to the user.
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
+import functools
 import hashlib
 import importlib
 import os
 import pathlib
 import pickle
+import threading
 import time
 import weakref
 
@@ -222,6 +225,93 @@ def _exported(model, name, fn, leaves, treedef, once):
 
 
 _compilers = {}
+_deferring = threading.local()
+
+
+def _install_deferral():
+    """Let :func:`deferred_cache_write` catch this thread's writes to JAX's compilation
+    cache (JAX calls ``compilation_cache.put_executable_and_time`` by module attribute after
+    every compilation it keeps).  Private JAX API: where it is missing, writes stay as JAX
+    does them.  Installed once, on import."""
+    try:
+        from jax._src import compilation_cache
+    except ImportError:
+        return
+    put = getattr(compilation_cache, "put_executable_and_time", None)
+    if put is None or getattr(put, "_jfvbeam", False):
+        return
+
+    def put_or_defer(*args, **kwargs):
+        pending = getattr(_deferring, "writes", None)
+        if pending is None:
+            return put(*args, **kwargs)
+        pending.append(functools.partial(put, *args, **kwargs))
+
+    put_or_defer._jfvbeam = True
+    compilation_cache.put_executable_and_time = put_or_defer
+
+
+_pending, _held = [], [0]
+_pending_lock = threading.Lock()
+
+
+@contextlib.contextmanager
+def deferred_cache_write():
+    """This thread's compilation-cache writes inside the block taken out of the compilation:
+    made at the end of the block, or after the outermost :func:`writes_after` block in
+    progress, in the library's cache-write thread.  Writing the windmill loop's quick
+    executable (serialising and compressing it) takes 0.26-0.40 s, which a user's very first
+    ``simulate`` call used to wait for before its run could start (``benchmarks/README.md``,
+    "The first cached process").  The interpreter waits for the writes at exit
+    (``concurrent.futures`` joins its threads), so the next process finds them."""
+    outer = getattr(_deferring, "writes", None)
+    _deferring.writes = writes = []
+    try:
+        yield
+    finally:
+        _deferring.writes = outer
+        with _pending_lock:
+            _pending.extend(writes)
+            ready = not _held[0]
+        if ready:
+            _flush()
+
+
+@contextlib.contextmanager
+def writes_after():
+    """Hold the cache writes of :func:`deferred_cache_write` until the block ends (nests):
+    ``simulate`` holds them while it runs, so that serialising an executable does not take
+    CPU time from the run."""
+    with _pending_lock:
+        _held[0] += 1
+    try:
+        yield
+    finally:
+        with _pending_lock:
+            _held[0] -= 1
+            ready = not _held[0]
+        if ready:
+            _flush()
+
+
+def _flush():
+    with _pending_lock:
+        writes = _pending[:]
+        del _pending[:]
+    for write in writes:
+        _background(write, "cache")
+
+
+def _note_saved(event, seconds, **kwargs):
+    """JAX's report of a compilation-cache read: the compile seconds it saved, for
+    :meth:`Tiers._compile_quick` (in the compiling thread)."""
+    saved = getattr(_deferring, "saved", None)
+    if saved is not None and event == "/jax/compilation_cache/compile_time_saved_sec":
+        saved.append(max(0.0, float(seconds)))
+
+
+_install_deferral()
+jax.monitoring.register_event_duration_secs_listener(_note_saved)
 
 
 def _background(fn, lane="compile"):
@@ -246,7 +336,8 @@ class Tiers:
 
     Where a program's optimised executable was compiled once (a marker beside its disk
     program), a new process compiles that one at once: the compilation cache reads it.
-    ``quick_compile_s``: the quick compilation's seconds; ``quick_run_s``: seconds the
+    ``quick_compile_s``: the quick compilation's seconds (read from the cache: the seconds
+    that compilation took, whole); ``quick_run_s``: seconds the
     caller spent running the quick executable (``simulate`` adds them up)."""
 
     def __init__(self, lowered, invoke, marker, quick_first=True):
@@ -261,8 +352,16 @@ class Tiers:
 
     def _compile_quick(self):
         t = time.perf_counter()
-        exe = self._lowered.compile(compiler_options=_config.options(quick=True))
-        self.quick_compile_s = time.perf_counter() - t
+        _deferring.saved = saved = []
+        try:
+            with deferred_cache_write():  # the run starts before the cache entry is written
+                exe = self._lowered.compile(compiler_options=_config.options(quick=True))
+        finally:
+            _deferring.saved = None
+        # read from the compilation cache: the compilation it saved counts (whole seconds,
+        # as JAX keeps them), so that a short run does not ask for the optimised code that
+        # its process would wait for at exit
+        self.quick_compile_s = time.perf_counter() - t + sum(saved)
         return exe
 
     def _compile_optimized(self):
@@ -371,7 +470,8 @@ def jit(model, name, fn, once=False, tiered=False, disk=True):
         with _config.gc_paused():  # a first call traces
             leaves, treedef, sig = signature(args)
             run = program(leaves, treedef, sig)
-            return plain(*args) if run is None else run(leaves)
+            with deferred_cache_write():
+                return plain(*args) if run is None else run(leaves)
 
     call.lower = plain.lower  # the traced program, as jax.jit's (probes, tests)
     if tiered:

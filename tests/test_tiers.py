@@ -96,6 +96,53 @@ json.dump(report, open(out, "w"))
 """
 
 
+CACHED_SCRIPT = r"""
+import json, os, sys, threading, time
+import jfvbeam as jf
+from jfvbeam import programs
+sys.path.insert(0, sys.argv[3])
+from test_programs import pendulum
+mode, out, cache = sys.argv[1], sys.argv[2], os.environ["JFVBEAM_CACHE_DIR"]
+if mode == "first":  # a quick compilation of 2 s more: JAX keeps 2 s (whole seconds) with its entry
+    from jax._src import compiler
+    compile_ = compiler.backend_compile_and_load
+    def slow(*a, **k):
+        if threading.current_thread().name.startswith("jfvbeam-compile"):
+            time.sleep(2.0)
+        return compile_(*a, **k)
+    compiler.backend_compile_and_load = slow
+entries = lambda: sorted(f for f in os.listdir(cache) if f.endswith("-cache"))
+model, params = pendulum()
+report = {}
+with programs.writes_after():  # as simulate itself holds them: none written in the block
+    jf.simulate(model, params, 0.3, 1e-3, save_every=3)
+    report["in_block"] = entries()
+programs._background(lambda: None, "cache").result()  # the cache-write thread is done
+report["after"] = entries()
+tiers = list(programs._live)
+report["n_tiers"] = len(tiers)
+report["quick_compile_s"] = tiers[0].quick_compile_s
+report["optimised_asked"] = tiers[0].optimized is not None
+json.dump(report, open(out, "w"))
+"""
+
+
+@x86
+def test_cache_writes_wait_for_the_run_and_a_cached_short_run_asks_for_no_optimised_code(tmp_path):
+    """A new executable goes into the compilation cache after the run, not before it starts
+    (``programs.deferred_cache_write``); a second process reads the quick loop and counts
+    the seconds its compilation took, so that its short run does not ask for the optimised
+    code (which it would wait for at exit)."""
+    cache = tmp_path / "cache"
+    first, _ = _run(tmp_path, "first", cache, script=CACHED_SCRIPT)
+    assert first["in_block"] == [] and len(first["after"]) >= 1, first
+    assert first["quick_compile_s"] >= 2.0 and not first["optimised_asked"], first
+    second, _ = _run(tmp_path, "second", cache, script=CACHED_SCRIPT)
+    assert second["after"] == first["after"], (first, second)  # read, none compiled anew
+    assert second["n_tiers"] == 1 and second["quick_compile_s"] >= 2.0, second
+    assert not second["optimised_asked"], second
+
+
 def _run(tmp_path, mode, cache=None, script=SCRIPT):
     env = {k: v for k, v in os.environ.items() if not k.startswith(("JFVBEAM_", "XLA_FLAGS"))}
     env.update(JFVBEAM_FAST_COMPILE="0", CUDA_VISIBLE_DEVICES="", JAX_PLATFORMS="cpu")

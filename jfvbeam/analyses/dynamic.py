@@ -1272,16 +1272,17 @@ def simulate(model: Model, params: Params, t_end: float, dt: float, *, integrato
     tol = np.float64(error_tol if control else np.inf)  # numpy scalars: no eager conversion programs
     k0 = 0 if restart is None else restart.step
     tail = (np.float64(dt), np.float64(rho_inf), np.int32(k0), tol, np.int32(n_steps))
-    if restart is None:
-        st0 = initial_state(params) if state is None else state._replace(loads=initial_state(params).loads)
-        # a new loop compiles while the consistent start traces and runs
-        fns[1].prefetch(params, _carry_shape(model, integrator, params, st0, np.float64(dt), kept), *tail)
-        carry0 = fns[0](params, st0, np.float64(dt))
-    else:
-        carry0 = restart.carry
-        if restart.factorization != kept:  # another linear solver or Newton method: fresh factors
-            carry0 = carry0._replace(jac=_jac_start(model, kept))
-    carry, outs = _run_loop(fns[1], params, carry0, tail, int(save_every))
+    with programs.writes_after():  # new executables go into the compilation cache after the run
+        if restart is None:
+            st0 = initial_state(params) if state is None else state._replace(loads=initial_state(params).loads)
+            # a new loop compiles while the consistent start traces and runs
+            fns[1].prefetch(params, _carry_shape(model, integrator, params, st0, np.float64(dt), kept), *tail)
+            carry0 = fns[0](params, st0, np.float64(dt))
+        else:
+            carry0 = restart.carry
+            if restart.factorization != kept:  # another linear solver or Newton method: fresh factors
+                carry0 = carry0._replace(jac=_jac_start(model, kept))
+        carry, outs = _run_loop(fns[1], params, carry0, tail, int(save_every))
     outs = jax.tree_util.tree_map(lambda a: np.asarray(a)[: n_out + 1], outs)
     status = Status(int(carry.status))
     if status != Status.SUCCESS and raise_on_failure:
