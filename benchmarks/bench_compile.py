@@ -5,6 +5,7 @@ Run from the repository root::
 
     python benchmarks/bench_compile.py            # all four windmills (about 8 min on 2 busy cores)
     python benchmarks/bench_compile.py --quick    # rigid blades only, fewer repeats
+    python benchmarks/bench_compile.py --first-call-only   # the user's first call alone (its part of the JSON)
 
 Writes ``benchmarks/results/bench_compile.json`` (``bench_compile_quick.json``).
 
@@ -32,11 +33,11 @@ Every measurement runs in its own Python process (this script starts them with
   initial accelerations (private API, :mod:`jfvbeam.analyses.dynamic` internals).
 * **first call** (what a user waits for): ``benchmarks/probes/cold_process.py <blades> [air]
   defaults`` run as a user would, with the library's defaults (tiered loops, ``simulate``'s
-  Newton options): the first
-  ``simulate`` call of 1 s at dt = 0.005 s with the caches off, in ``rounds`` alternating
-  rounds over the windmills (the machine drifts), and from a new cache folder in three
-  processes in a row (empty caches, then what the first wrote, then what the second
-  compiled). The issue's target is 5 s.
+  Newton options): the first ``simulate`` call of 1 s at dt = 0.005 s, in ``rounds``
+  alternating rounds over the windmills (the machine drifts), each a process with the caches
+  off and a new user's very first process (a new cache folder), in turns; then two more
+  processes on the last folder (what the first wrote, then what the second wrote).  The
+  issue's target is 5 s.
 * **cantilever** (8 beams, lumped inertia, clamped, tip force, 600 steps of 1 ms): the
   wall time per step (median of 7 calls) in a fresh process, and in a process that first
   built, compiled and ran a rigid-blade windmill in air (joints, rigid bodies, strips;
@@ -313,25 +314,35 @@ def user_first_call(blades, air, cache_dir=None):
 
 
 def first_calls(configs, rounds, tmp):
-    """The user's first ``simulate`` call per windmill: ``rounds`` alternating rounds with
-    the caches off, then three processes in a row on a new cache folder."""
+    """The user's first ``simulate`` call per windmill: ``rounds`` alternating rounds, each
+    with a process with the caches off and a process on a new cache folder (a new user's
+    very first), then two more processes on the last round's folder (what the first one
+    wrote, then what the second one wrote)."""
     import numpy as np
 
-    out = {(b, a): dict(blades=b, air=a, caches_off=[], new_cache_folder=[]) for b, a in configs}
-    for _ in range(rounds):
+    out = {(b, a): dict(blades=b, air=a, caches_off=[], first_process=[], new_cache_folder=[]) for b, a in configs}
+    for k in range(rounds):
         for b, a in configs:
-            out[(b, a)]["caches_off"].append(user_first_call(b, a))
-    for b, a in configs:
-        folder = os.path.join(tmp, f"user_{b}_{'air' if a else 'vacuo'}")
-        os.makedirs(folder)
-        out[(b, a)]["new_cache_folder"] = [user_first_call(b, a, folder) for _ in range(3)]
+            folder = os.path.join(tmp, f"user_{b}_{'air' if a else 'vacuo'}_{k}")
+            os.makedirs(folder)
+            row = out[(b, a)]
+            pair = [lambda: row["caches_off"].append(user_first_call(b, a)),
+                    lambda: row["first_process"].append(user_first_call(b, a, folder))]
+            for run in pair if k % 2 == 0 else pair[::-1]:  # neither always first
+                run()
+            if k == rounds - 1:
+                row["new_cache_folder"] = [row["first_process"][-1]] + [user_first_call(b, a, folder)
+                                                                        for _ in range(2)]
     for row in out.values():
-        s = [r["first_call_s"] for r in row["caches_off"]]
-        row["caches_off_median_s"], row["caches_off_min_s"], row["caches_off_max_s"] = (
-            float(np.median(s)), min(s), max(s))
+        for part in ("caches_off", "first_process"):
+            s = [r["first_call_s"] for r in row[part]]
+            row[f"{part}_median_s"], row[f"{part}_min_s"], row[f"{part}_max_s"] = float(np.median(s)), min(s), max(s)
         print(f"{row['blades']:8s} {'air' if row['air'] else 'vacuo':6s} first call, caches off: "
-              f"{' '.join(f'{x:.2f}' for x in s)} s (median {row['caches_off_median_s']:.2f}); new cache folder, "
-              f"processes 1-3: {' '.join('%.2f' % r['first_call_s'] for r in row['new_cache_folder'])} s", flush=True)
+              f"{' '.join('%.2f' % r['first_call_s'] for r in row['caches_off'])} s (median "
+              f"{row['caches_off_median_s']:.2f}); a new cache folder's first process: "
+              f"{' '.join('%.2f' % r['first_call_s'] for r in row['first_process'])} s (median "
+              f"{row['first_process_median_s']:.2f}); its processes 2-3: "
+              f"{' '.join('%.2f' % r['first_call_s'] for r in row['new_cache_folder'][1:])} s", flush=True)
     return list(out.values())
 
 
@@ -348,6 +359,8 @@ def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--quick", action="store_true")
     ap.add_argument("--worker")
+    ap.add_argument("--first-call-only", action="store_true",
+                    help="run the user's first call alone and replace that part of the results file")
     a = ap.parse_args()
     if a.worker:
         spec = json.loads(a.worker)
@@ -363,6 +376,23 @@ def main():
     rounds = 2 if a.quick else 3
     load0 = os.getloadavg()
     tmp = tempfile.mkdtemp(prefix="jfvbeam_bench_compile_")
+    path = os.path.join(HERE, "results", "bench_compile_quick.json" if a.quick else "bench_compile.json")
+    if a.first_call_only:
+        try:
+            res = dict(first_call=first_calls(configs, rounds, tmp))
+        finally:
+            shutil.rmtree(tmp, ignore_errors=True)
+        old = json.load(open(path)) if os.path.exists(path) else dict(meta={})
+        old["first_call"] = res["first_call"]
+        old.setdefault("meta", {})["first_call"] = dict(
+            command="python benchmarks/bench_compile.py --first-call-only" + (" --quick" if a.quick else ""),
+            date=time.strftime("%Y-%m-%d %H:%M:%S"), load_avg_start=load0, load_avg_end=os.getloadavg(),
+            wall_s=time.perf_counter() - t_start)
+        os.makedirs(os.path.dirname(path), exist_ok=True)
+        with open(path, "w") as f:
+            json.dump(old, f, indent=1)
+        print(f"\nwrote the first-call part of {path} ({time.perf_counter() - t_start:.0f} s)")
+        return
     res = dict(windmill=[], cantilever={})
     try:
         cache_rigid_air = None
@@ -402,7 +432,6 @@ def main():
         xla_flags=os.environ.get("XLA_FLAGS", ""), total_wall_s=time.perf_counter() - t_start,
         windmill_t_end_s=T_END, windmill_dt_s=DT, target_compile_s=5.0)
     os.makedirs(os.path.join(HERE, "results"), exist_ok=True)
-    path = os.path.join(HERE, "results", "bench_compile_quick.json" if a.quick else "bench_compile.json")
     with open(path, "w") as f:
         json.dump(res, f, indent=1)
     c = res["cantilever"]

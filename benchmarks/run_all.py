@@ -93,6 +93,16 @@ def headlines(quick: bool, folder: str = RESULTS):
     d = _load(folder, f"bench_compile{q}.json")
     if d:
         for r in d.get("first_call", []):
+            if "first_process_median_s" in r:  # since session 29: the first cached process in every round
+                rows.append(("compile", f"{r['blades']} windmill{' in air' if r['air'] else ''}: first simulate "
+                             "call (defaults), caches off / a new cache folder, medians (ranges) / from the caches "
+                             "(2nd, 3rd process)",
+                             f"{_fmt(r['caches_off_median_s'])} ({_fmt(r['caches_off_min_s'])}-"
+                             f"{_fmt(r['caches_off_max_s'])}) / {_fmt(r['first_process_median_s'])} "
+                             f"({_fmt(r['first_process_min_s'])}-{_fmt(r['first_process_max_s'])}) / "
+                             f"{_fmt(r['new_cache_folder'][1]['first_call_s'])}, "
+                             f"{_fmt(r['new_cache_folder'][2]['first_call_s'])} s"))
+                continue
             rows.append(("compile", f"{r['blades']} windmill{' in air' if r['air'] else ''}: first simulate call "
                          "(defaults), caches off, median (range) / from the caches (3rd process)",
                          f"{_fmt(r['caches_off_median_s'])} ({_fmt(r['caches_off_min_s'])}-"
