@@ -20,9 +20,20 @@ def _pad(values, m, rest):
     return jnp.concatenate([values.reshape((m,) + rest), jnp.zeros((1,) + rest, values.dtype)])
 
 
+# Slots with more contributions than most are summed apart (below): their share of the
+# slots at most this, in the passes over all slots
+RARE_SHARE = 1 / 64
+
+
 def add_at(n: int, idx, values):
     """``zeros((n, ...)).at[idx].add(values)``: ``idx`` static ints (any shape, entries in
-    [0, n]; n drops the entry), ``values`` of shape ``idx.shape + rest``."""
+    [0, n]; n drops the entry), ``values`` of shape ``idx.shape + rest``.
+
+    The k-th contribution of every slot is one gather over all slots, for as many k as most
+    slots have contributions; the few slots with more (a junction's node, where branches
+    meet) are summed apart, in the same order, and their totals taken by the first gather:
+    a tree's Jacobian with 36 of 1.7 million band slots summing 4 contributions made 2
+    passes instead of 4 (``benchmarks/README.md``, "Junction slots summed apart")."""
     idx = np.asarray(idx)
     rest = tuple(values.shape[idx.ndim:])
     idx = idx.reshape(-1)
@@ -33,10 +44,24 @@ def add_at(n: int, idx, values):
     order = np.argsort(np.where(keep, idx, n), kind="stable")[: keep.sum()]
     counts = np.bincount(idx[keep], minlength=n)
     starts = np.cumsum(counts) - counts
+    source = lambda k, slots: np.where(counts[slots] > k, order[np.minimum(starts[slots] + k, order.size - 1)],  # noqa: E731
+                                       m).astype(np.int32)
+    passes = int(counts.max())
+    while passes > 1 and np.count_nonzero(counts > passes - 1) <= RARE_SHARE * n:
+        passes -= 1  # the slots with more than passes - 1 contributions are few
+    rare = np.flatnonzero(counts > passes)
     v = _pad(values, m, rest)
+    if rare.size:  # their totals, in index order, after the zero pad
+        total = None
+        for k in range(int(counts.max())):
+            total = v[source(k, rare)] if total is None else total + v[source(k, rare)]
+        v = jnp.concatenate([v, total])
     out = None
-    for k in range(counts.max()):  # the k-th contribution of each slot, in index order
-        src = np.where(counts > k, order[np.minimum(starts + k, order.size - 1)], m).astype(np.int32)
+    everyone = np.arange(n)
+    for k in range(passes):  # the k-th contribution of each slot, in index order
+        src = source(k, everyone)
+        if rare.size:
+            src[rare] = m + 1 + np.arange(rare.size) if k == 0 else m
         out = v[src] if out is None else out + v[src]
     return out
 

@@ -27,6 +27,22 @@ def test_add_at_and_put_match_scatters(rest):
         np.testing.assert_array_equal(gather.put(n, u, w, base), base.at[u].set(w))
 
 
+@pytest.mark.parametrize("rest", [(), (3,)])
+def test_junction_slots_are_summed_apart_bit_for_bit(rest):
+    """A few slots with many contributions (a junction's node) are summed on their own,
+    in the scatter's order: the passes over all slots are as many as most slots need."""
+    rng = np.random.default_rng(11)
+    n = 640
+    idx = np.concatenate([rng.permutation(np.repeat(np.arange(n), 2)), np.repeat(rng.choice(n, 8), 9), [n, n]])
+    idx = idx[rng.permutation(idx.size)]
+    v = jnp.asarray(rng.standard_normal((idx.size,) + rest) * 10.0 ** rng.integers(-8, 8, size=(idx.size,) + rest))
+    ref = jnp.zeros((n,) + rest).at[idx].add(v, mode="drop")
+    np.testing.assert_array_equal(jax.jit(lambda v: gather.add_at(n, idx, v))(v), ref)
+    full = [e for e in jax.make_jaxpr(lambda v: gather.add_at(n, idx, v))(v).eqns
+            if e.primitive.name == "gather" and e.outvars[0].aval.shape[0] == n]
+    assert np.bincount(idx[idx < n]).max() >= 11 and len(full) == 2
+
+
 def test_add_at_two_dimensional_indices():
     rng = np.random.default_rng(7)
     idx = rng.integers(0, 9, size=(5, 4))
