@@ -9,6 +9,9 @@ the static problem.  Two topologies:
 * tree: a clamped tower of N/4 elements carrying three branches of N/4 elements each, welded
   to its top by total joints (the shape of a rotor on a tower).
 
+Every program is compiled first; then ``--rounds`` rounds (3) time every case in turn, best
+of ``--repeats`` (5) calls each, and the best over the rounds counts, so that the machine's
+drift enters every size alike (until session 29 the sizes were timed one after another).
 Prints a table (compile time apart, best-of run times), the fitted log-log slope of the
 banded iteration time over N >= 100, and the element residual + Jacobian time per element
 (closed form, and ``jax.jacfwd`` of the residual side by side);
@@ -21,6 +24,7 @@ writes ``results/bench_scaling.json`` and ``results/bench_scaling.png``.
 from __future__ import annotations
 
 import argparse
+import functools
 import json
 import os
 import time
@@ -73,7 +77,9 @@ def best_of(fn, repeats):
     return min(times)
 
 
-def measure(model, params, solver, repeats):
+def compiled(model, params, solver):
+    """The three measured programs (iteration, closed-form elements, jacfwd elements), each
+    compiled once and called once: ``(calls, compile seconds, state)``."""
     plan = banded.choose(model, solver)
     st = initial_state(params)
     terms = static._terms(model, params, st, params.loads)
@@ -97,28 +103,40 @@ def measure(model, params, solver, repeats):
         f = lambda zl, d: t.kernel(zl, d)[0]  # noqa: E731
         return jax.vmap(jax.jacfwd(f))(z[t.idx], t.data)
 
-    out = {}
+    calls, out = {}, {}
     for name, fn in (("iteration", iteration), ("elements", elements), ("elements_jacfwd", elements_jacfwd)):
         jf_ = _config.jit(fn)  # the library's compiler options
         t0 = time.perf_counter()
         jax.block_until_ready(jf_(z))
         out[name + "_compile_s"] = time.perf_counter() - t0
-        # the element kernels alone are short (tens of ms): more calls against the noise
-        out[name + "_s"] = best_of(lambda: jf_(z), repeats if name == "iteration" else 3 * repeats)
+        calls[name] = functools.partial(jf_, z)
     if plan is not None:
         out["levels"], out["block"] = plan.n_levels, plan.size
-    return out
+    return calls, out
+
+
+def timed_rounds(cases, repeats, rounds):
+    """Best-of-``repeats`` times of every case's programs, in ``rounds`` rounds that visit
+    every case in turn (the machine's speed drifts by up to 2x within minutes: a slope from
+    sizes timed one after another measures the drift too); the best over the rounds.  The
+    element kernels alone are short (tens of ms): three times the calls."""
+    best = [{} for _ in cases]
+    for _ in range(rounds):
+        for (calls, _), b in zip(cases, best):
+            for name, call in calls.items():
+                t = best_of(call, repeats if name == "iteration" else 3 * repeats)
+                b[name + "_s"] = min(t, b.get(name + "_s", np.inf))
+    return best
 
 
 def main():
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--quick", action="store_true")
     ap.add_argument("--repeats", type=int, default=5)
+    ap.add_argument("--rounds", type=int, default=3, help="rounds over all cases (best of them)")
     args = ap.parse_args()
     sizes = [10, 30, 100, 300, 1000] + ([] if args.quick else [3000, 10000])
-    rows = []
-    print(f"{'topology':>8} {'N':>6} {'unknowns':>8} {'solver':>7} {'levels x block':>14} {'compile s':>9} "
-          f"{'iteration ms':>12} {'elements us/el':>14} {'jacfwd us/el':>12}")
+    specs, cases = [], []
     for topo, build in (("chain", chain), ("tree", tree)):
         for n in sizes:
             model, params = build(n)
@@ -126,13 +144,21 @@ def main():
             for solver in ("dense", "banded"):
                 if solver == "dense" and nf > DENSE_MAX:
                     continue
-                m = measure(model, params, solver, args.repeats)
-                row = dict(topology=topo, N=model.n_beams, unknowns=nf, solver=solver, **m)
-                rows.append(row)
-                lb = f"{m['levels']} x {m['block']}" if "levels" in m else "-"
-                print(f"{topo:>8} {model.n_beams:>6} {nf:>8} {solver:>7} {lb:>14} {m['iteration_compile_s']:9.2f} "
-                      f"{1e3 * m['iteration_s']:12.3f} {1e6 * m['elements_s'] / model.n_beams:14.2f}"
-                      f" {1e6 * m['elements_jacfwd_s'] / model.n_beams:12.2f}", flush=True)
+                specs.append(dict(topology=topo, N=model.n_beams, unknowns=nf, solver=solver))
+                cases.append(compiled(model, params, solver))
+                print(f"compiled {topo} N = {model.n_beams} {solver}", flush=True)
+    times = timed_rounds(cases, args.repeats, args.rounds)
+    print(f"{'topology':>8} {'N':>6} {'unknowns':>8} {'solver':>7} {'levels x block':>14} {'compile s':>9} "
+          f"{'iteration ms':>12} {'elements us/el':>14} {'jacfwd us/el':>12}")
+    rows = []
+    for spec, (_, m), t in zip(specs, cases, times):
+        row = dict(spec, **m, **t)
+        rows.append(row)
+        lb = f"{m['levels']} x {m['block']}" if "levels" in m else "-"
+        print(f"{row['topology']:>8} {row['N']:>6} {row['unknowns']:>8} {row['solver']:>7} {lb:>14} "
+              f"{m['iteration_compile_s']:9.2f} {1e3 * row['iteration_s']:12.3f} "
+              f"{1e6 * row['elements_s'] / row['N']:14.2f} {1e6 * row['elements_jacfwd_s'] / row['N']:12.2f}",
+              flush=True)
     slopes = {}
     for topo in ("chain", "tree"):
         r = [x for x in rows if x["topology"] == topo and x["solver"] == "banded" and x["N"] >= 100]
@@ -142,7 +168,8 @@ def main():
           ", ".join(f"{k} {v:.2f}" for k, v in slopes.items()))
     os.makedirs(os.path.join(HERE, "results"), exist_ok=True)
     with open(os.path.join(HERE, "results", "bench_scaling" + ("_quick" if args.quick else "") + ".json"), "w") as fh:
-        json.dump(dict(rows=rows, slopes=slopes, device=str(jax.devices()[0]), quick=args.quick), fh, indent=1)
+        json.dump(dict(rows=rows, slopes=slopes, device=str(jax.devices()[0]), quick=args.quick,
+                       repeats=args.repeats, rounds=args.rounds, date=time.strftime("%Y-%m-%d %H:%M:%S")), fh, indent=1)
     try:
         import matplotlib
 
