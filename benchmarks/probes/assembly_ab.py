@@ -3,7 +3,8 @@ tree, variants side by side in one process, timed in rotation (``python
 benchmarks/probes/assembly_ab.py [N] [old_gather.py] [old_assembly.py]``): the library's
 ``gather.add_at`` and ``assembly._batched_jacobian`` against the versions in the given files
 (e.g. ``git show <rev>:jfvbeam/gather.py > /tmp/g.py``), and the library's gather with the
-given assembly; best of 5 calls, 5 rounds."""
+given assembly; best of 5 calls, 5 rounds.  Also how many band slots have how many
+contributions."""
 import os
 import sys
 import time
@@ -50,6 +51,11 @@ for topo in ("chain", "tree"):
     p = banded.plan(model)
     terms = static._terms(model, params, initial_state(params), params.loads)
     z = jnp.asarray(np.random.default_rng(0).normal(scale=1e-3, size=model.n_unknowns))
+    total = banded._offsets(p)[-1]  # the band slots and their contributions (counts)
+    f = np.concatenate([banded._positions(p, sl[:, :, None], sl[:, None, :]).reshape(-1)
+                        for sl in (p.slot[np.asarray(t.idx)] for t in terms)])
+    counts = np.bincount(f[f < total], minlength=total)
+    print(f"{topo}: {total} band slots, contributions per slot: {np.bincount(counts).tolist()} (0, 1, 2, ...)")
     ref = None
     for name, v in variants.items():
         use(v)
