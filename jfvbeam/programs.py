@@ -32,6 +32,13 @@ background thread (XLA releases the GIL): ``simulate`` prefetches a new time loo
 shapes of its consistent start, then traces, compiles and runs the start while XLA compiles
 the loop (``benchmarks/README.md``, "the loop compiled while the start runs").
 
+New executables go into the compilation cache after the run that needed them
+(:func:`deferred_cache_write`, :func:`writes_after`): JAX writes an entry before it returns
+the executable, and serialising the windmill loop's quick code took 0.26-0.40 s of a user's
+very first call.  A quick loop read from the cache counts the compilation it saved, so that a
+short run in a later process asks for no optimised code (which that process would wait for
+at its exit).
+
 Stored in ``<cache dir>/programs`` (``JFVBEAM_CACHE_DIR``, default
 ``~/.cache/jfvbeam/jax``), a file of 0.1-1 MB per model and program; off, like the
 compilation cache, with ``JFVBEAM_NO_CACHE=1``, or with :data:`ENABLED` set to ``False``.
