@@ -5,6 +5,7 @@
 steps) traced and lowered (CPU s), compiled quick in a rotating order every round (wall s,
 median), and its quick code run in turn (CPU s of the 1 s run, median), the positions
 compared with the first variant's.  ``BLADES=rigid`` for the rigid windmill."""
+import functools
 import inspect
 import json
 import os
@@ -20,7 +21,7 @@ from jfvbeam import _config, programs  # noqa: E402
 from jfvbeam.analyses import dynamic  # noqa: E402
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-from _loop import windmill_loop  # noqa: E402
+from _loop import compile_rotated, time_interleaved, windmill_loop  # noqa: E402
 
 sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), ".."))
 from bench_compile import _windmill  # noqa: E402
@@ -29,7 +30,7 @@ dynamic.UPGRADE_AFTER = programs.UPGRADE_AFTER = 1e9  # stay on the quick code
 blades = os.environ.get("BLADES", "elastic")
 rounds, variants = int(sys.argv[1]), [json.loads(v) for v in sys.argv[2:]]
 default = inspect.signature(jf.simulate).parameters["newton_options"].default
-lowered, compiles = [], [[] for _ in variants]
+lowered = []
 for v in variants:
     os.environ["LOOP_OPTS"] = json.dumps(v)
     resume, args = windmill_loop(blades, True)
@@ -38,13 +39,8 @@ for v in variants:
     hlo = lowered[-1].compile(compiler_options=_config.options(quick=True)).as_text()
     print(f"{v}: trace and lower {time.process_time() - c:.2f} CPU s (with one compile); HLO {hlo.count(chr(10))} "
           f"lines, {hlo.count(' while(')} while loops", flush=True)
-for r in range(rounds):
-    for i in [(r + j) % len(variants) for j in range(len(variants))]:
-        o = dict(_config.options(quick=True), xla_debug_buffer_assignment_show_max=15 + r)  # no executable reused
-        w = time.perf_counter()
-        lowered[i].compile(compiler_options=o)
-        compiles[i].append(time.perf_counter() - w)
-runs, times = [], [[] for _ in variants]
+compiles = [[w for _, w in t] for t in compile_rotated(lowered, [{}] * len(variants), rounds)]
+runs = []
 for v in variants:
     model, params, _ = _windmill(blades, True)
     s = jf.simulate(model, params, 1.0, 0.005, save_every=2, newton_options=default._replace(**v))
@@ -52,12 +48,8 @@ for v in variants:
     print(f"{v}: last positions summed {s.position[-1].sum():.12g} m, {int(np.sum(s.iterations))} Newton iterations"
           f", positions within {dx:.1e} m of the first variant's", flush=True)
     runs.append((model, params, default._replace(**v), s))
-for r in range(rounds):
-    for i in [(r + j) % len(variants) for j in range(len(variants))]:
-        m, p, o, _ = runs[i]
-        c = time.process_time()
-        jf.simulate(m, p, 1.0, 0.005, save_every=2, newton_options=o)
-        times[i].append(time.process_time() - c)
+times = time_interleaved([functools.partial(jf.simulate, m, p, 1.0, 0.005, save_every=2, newton_options=o)
+                          for m, p, o, _ in runs], rounds)
 for v, c, t in zip(variants, compiles, times):
     print(f"{v}: quick compile median {np.median(c):.2f} s wall (best {min(c):.2f}); 1 s on the quick code median "
           f"{np.median(t):.3f} CPU s (best {min(t):.3f})")

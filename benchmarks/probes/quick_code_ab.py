@@ -4,6 +4,7 @@ elastic windmill in air (as ``bench_compile.py`` builds it) whose first ``simula
 at dt = 0.005 s) compiles its loop quick with the variant's options on top of
 ``_config.options(quick=True)``; whether its outputs equal the first variant's bit for bit;
 then the runs on each quick code interleaved (no upgrade to the optimised code), CPU s."""
+import functools
 import json
 import os
 import sys
@@ -18,6 +19,9 @@ from jfvbeam.analyses import dynamic  # noqa: E402
 
 sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), ".."))
 from bench_compile import _windmill  # noqa: E402
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from _loop import time_interleaved  # noqa: E402
 
 dynamic.UPGRADE_AFTER = programs.UPGRADE_AFTER = 1e9  # stay on the quick code
 FIELDS = ("position", "rotation", "velocity", "angular_velocity", "section_force", "section_moment", "reactions",
@@ -34,11 +38,7 @@ for v in variants:
           flush=True)
     runs.append((model, params, s))
 _config.options = default_options
-times = [[] for _ in runs]
-for _ in range(rounds):
-    for (m, p, _), t in zip(runs, times):
-        c = time.process_time()
-        jf.simulate(m, p, 1.0, 0.005, save_every=2)
-        t.append(time.process_time() - c)
+times = time_interleaved([functools.partial(jf.simulate, m, p, 1.0, 0.005, save_every=2) for m, p, _ in runs], rounds,
+                         rotate=False)
 for v, t in zip(variants, times):
     print(f"{v}: 1 s on the quick code, best {min(t):.3f} median {np.median(t):.3f} CPU s")

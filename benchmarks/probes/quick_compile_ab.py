@@ -10,31 +10,28 @@ compilation (HLO passes, LLVM) in the log."""
 import json
 import os
 import sys
-import time
 
 os.environ.setdefault("JFVBEAM_NO_CACHE", "1")
 import jax  # noqa: E402
 import numpy as np  # noqa: E402
 
-from jfvbeam import _config  # noqa: E402
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-from _loop import windmill_loop  # noqa: E402
+from _loop import compile_rotated, windmill_loop  # noqa: E402
 
 resume, args = windmill_loop(os.environ.get("BLADES", "elastic"), True)
 lowered = jax.jit(resume).trace(*args).lower()
 rounds, variants = int(sys.argv[1]), [json.loads(v) for v in sys.argv[2:]]
-times = [[] for _ in variants]
-for r in range(rounds):
-    for i in [(r + j) % len(variants) for j in range(len(variants))]:
-        o = dict(_config.options(quick=True), **variants[i])
-        o["xla_debug_buffer_assignment_show_max"] = 15 + r  # a new key: no executable reused
-        c, w = time.process_time(), time.perf_counter()
-        exe = lowered.compile(compiler_options=o)
-        times[i].append((time.process_time() - c, time.perf_counter() - w))
-        if r == i:
-            hlo = exe.as_text()
-            print(f"{variants[i]}: HLO {hlo.count(chr(10))} lines, {hlo.count(' fusion(')} fusions", flush=True)
+
+
+def show_hlo(r, i, exe):
+    """Variant ``i``'s compiled HLO size, once (in round ``i``)."""
+    if r == i:
+        hlo = exe.as_text()
+        print(f"{variants[i]}: HLO {hlo.count(chr(10))} lines, {hlo.count(' fusion(')} fusions", flush=True)
+
+
+times = compile_rotated([lowered] * len(variants), variants, rounds, show_hlo)
 for v, t in zip(variants, times):
     t = np.array(t)
     print(f"{v}: CPU s {' '.join(f'{x:.2f}' for x in t[:, 0])}; wall s {' '.join(f'{x:.2f}' for x in t[:, 1])}; "
