@@ -1,16 +1,18 @@
-"""jfvbeam against peer codes (Exudyn, PyElastica), side by side in ONE run: P1, P3 and P4.
+"""jfvbeam against peer codes (Exudyn, PyElastica, flapjax), side by side in ONE run: P1, P3 and P4.
 
 Run from the repository root::
 
-    .venv/bin/python benchmarks/bench_peers.py                 # full run (about 13 min on 2 quiet cores)
-    .venv/bin/python benchmarks/bench_peers.py --quick         # reduced sizes (about 1.5 min)
+    .venv/bin/python benchmarks/bench_peers.py                 # full run (about 16 min on 2 quiet cores, flapjax about 3 of them)
+    .venv/bin/python benchmarks/bench_peers.py --quick         # reduced sizes (about 2 min)
     .venv/bin/python benchmarks/bench_peers.py --peer-python /work/peers_venv/bin/python
+    .venv/bin/python benchmarks/bench_peers.py --flapjax-python /work/flapjax_venv/bin/python
 
 jfvbeam's rows run in this process; the peers' rows run as subprocesses of the PEER
 python (a separate virtual environment, not a project dependency; see
 ``benchmarks/peers/README.md``), one subprocess per case, one after the other, so that
-nothing else of this script runs at the same time.  If the peer python is missing, the
-script says so and runs jfvbeam only.
+nothing else of this script runs at the same time.  flapjax (P1, P3) needs Python >= 3.12
+and has its own python (``--flapjax-python``, ``benchmarks/peers/requirements-flapjax.txt``).
+If a peer python is missing, the script says so and skips that peer's rows.
 
 Problems (``benchmark-problems.md``): P1 static cantilever (error: tip deflection against
 the exact 3.343333e-5 m, relative) and P3 dynamic cantilever step load over 1 s (error:
@@ -37,6 +39,9 @@ Timing
 * PyElastica: *setup* = rod, simulator, ``finalize``; *compile* = the first time step
   (numba compilation, or loading numba's on-disk cache); *run* / *CPU* = the other steps,
   scaled to all steps.
+* flapjax: *setup* = ``BeamStructure`` + ``set_design_variables``; the solve
+  (``static_solve`` / ``dynamic_solve``, Lie-group generalised-alpha rho_inf = 0.6) wrapped
+  in ``jax.jit``; *compile* = first call - run; *run* / *CPU* = median of later calls.
 * Single-threaded: ``OPENBLAS_NUM_THREADS=1`` etc. and ``--xla_cpu_multi_thread_eigen=false``
   here (set before numpy / jax are imported) and in the peers' environment, Exudyn with
   ``parallel.numberOfThreads = 1``.  jfvbeam's compilation cache is off (``JFVBEAM_NO_CACHE=1``).
@@ -75,6 +80,7 @@ import bench_static as bs  # noqa: E402  (P1 model builder, median timing)
 
 PEERS_DIR = os.path.join(HERE, "peers")
 DEFAULT_PEER_PYTHON = "/work/peers_venv/bin/python"
+DEFAULT_FLAPJAX_PYTHON = "/work/flapjax_venv/bin/python"  # Python >= 3.12 (requirements-flapjax.txt)
 P1_EXACT = bs.P1["P"] * bs.P1["L"] / bs.P1["GA"] + bs.P1["P"] * bs.P1["L"] ** 3 / (3 * bs.P1["EI"])
 GOAL_ERROR = 2e-3  # the issue's P3 target error
 
@@ -90,6 +96,7 @@ def configs(quick):
             exudyn_p3=[dict(N=16, dt=1e-3, repeats=3), dict(N=32, dt=1e-3, repeats=3),
                        dict(N=16, dt=1e-3, dim=3)],
             elastica_p3=[dict(N=16, dt=5e-5)],
+            flapjax_p1=[dict(N=4)], flapjax_p3=[dict(N=8, dt=1e-3)],
             jf_p4=[(4, 1e-3)], p4_revolutions=5, exudyn_p4=[dict(N=16, dt=1e-3)],
         )
     return dict(
@@ -109,6 +116,9 @@ def configs(quick):
                    dict(N=64, dt=1e-3, repeats=3), dict(N=64, dt=5e-4, repeats=3), dict(N=128, dt=1e-3, repeats=3),
                    dict(N=8, dt=1e-3, dim=3), dict(N=16, dt=1e-3, dim=3), dict(N=32, dt=1e-3, dim=3)],
         elastica_p3=[dict(N=16, dt=5e-5), dict(N=32, dt=2.5e-5), dict(N=64, dt=1.25e-5)],
+        # flapjax: about 10 s (P1) and 25-40 s (P3) per case, mostly JAX compilation
+        flapjax_p1=[dict(N=4), dict(N=8), dict(N=16), dict(N=32)],
+        flapjax_p3=[dict(N=8, dt=1e-3), dict(N=16, dt=1e-3), dict(N=32, dt=1e-3), dict(N=64, dt=1e-3)],
         # P4 (N, dt): lumped inertia, ms rho_inf = 0.6; Exudyn 2D generalised-alpha 0.6; Exudyn's
         # N = 64, dt = 2.5e-4 run checks the reference independently; each dt divides the
         # 0.01 s output interval, or nearly
@@ -354,18 +364,20 @@ def run_peer(python, script, case, timeout=900):
     return out
 
 
-def peer_rows(python, cfg, t_ref, uy_ref, p4_ref=None):
+def peer_rows(python, cfg, t_ref, uy_ref, p4_ref=None, flapjax_python=None):
     rows = []
-    for prob, script, cases in (("P1", "exudyn_problems.py", cfg["exudyn_p1"]),
-                                ("P3", "exudyn_problems.py", cfg["exudyn_p3"]),
-                                ("P3", "elastica_problems.py", cfg["elastica_p3"]),
-                                ("P4", "exudyn_problems.py", cfg.get("exudyn_p4", []))):
-        for case in cases:
+    for prob, script, cases, py in (("P1", "exudyn_problems.py", cfg["exudyn_p1"], python),
+                                    ("P1", "flapjax_problems.py", cfg.get("flapjax_p1", []), flapjax_python),
+                                    ("P3", "exudyn_problems.py", cfg["exudyn_p3"], python),
+                                    ("P3", "elastica_problems.py", cfg["elastica_p3"], python),
+                                    ("P3", "flapjax_problems.py", cfg.get("flapjax_p3", []), flapjax_python),
+                                    ("P4", "exudyn_problems.py", cfg.get("exudyn_p4", []), python)):
+        for case in cases if py else []:
             case = dict(case, problem=prob)
             if prob == "P4":
                 case["revolutions"] = cfg["p4_revolutions"]
-            r = run_peer(python, script, case)
-            code = r.get("code") or ("Exudyn" if "exudyn" in script else "PyElastica")
+            r = run_peer(py, script, case)
+            code = r.get("code") or ("Exudyn" if "exudyn" in script else "flapjax" if "flapjax" in script else "PyElastica")
             row = dict(problem=prob, code=code, N=case.get("N"), dt=case.get("dt"), case=case)
             if r.get("failed") or not r.get("ok", False):
                 if prob == "P4":
@@ -387,7 +399,7 @@ def peer_rows(python, cfg, t_ref, uy_ref, p4_ref=None):
                            steps=r.get("steps"))
             row.update(variant=r.get("element"), integrator=r.get("integrator"), version=r.get("version"),
                        run_s=r["run_s"], cpu_s=r["cpu_s"], setup_s=r.get("setup_s"),
-                       compile_s=r.get("first_step_s"), repeats=r.get("repeats", 1), solver=r.get("solver"),
+                       compile_s=r.get("first_step_s", r.get("compile_s")), repeats=r.get("repeats", 1), solver=r.get("solver"),
                        newton=r.get("newton"), process_wall_s=r.get("process_wall_s"))
             rows.append(row)
             if prob == "P4":
@@ -398,7 +410,8 @@ def peer_rows(python, cfg, t_ref, uy_ref, p4_ref=None):
                 continue
             print(f"  {code:10s} {prob} N={case.get('N'):3d} dt={case.get('dt', '-')!s:<8} error {bd.fmt(row['error'], '.2e')}, "
                   f"run {row['run_s']:.4f} s (CPU {row['cpu_s']:.4f}), setup {bd.fmt(row['setup_s'], '.3f')} s"
-                  + (f", first step (numba) {row['compile_s']:.1f} s" if row.get("compile_s") is not None else ""),
+                  + (f", {'compile' if code == 'flapjax' else 'first step (numba)'} {row['compile_s']:.1f} s"
+                     if row.get("compile_s") is not None else ""),
                   flush=True)
     return rows
 
@@ -533,7 +546,8 @@ def plot(res, path):
     if not rows:
         return None
     fig, ax = plt.subplots(figsize=(8, 5.5))
-    styles = {"jfvbeam": ("C0", "o"), "Exudyn 2D": ("C3", "s"), "Exudyn 3D": ("C1", "D"), "PyElastica": ("C2", "^")}
+    styles = {"jfvbeam": ("C0", "o"), "Exudyn 2D": ("C3", "s"), "Exudyn 3D": ("C1", "D"), "PyElastica": ("C2", "^"),
+              "flapjax": ("C4", "v")}
     for code in dict.fromkeys(r["code"] for r in rows):
         rr = sorted([r for r in rows if r["code"] == code], key=lambda r: r["run_s"])
         col, mk = styles.get(code, ("k", "x"))
@@ -552,7 +566,8 @@ def plot(res, path):
         else:
             label = code + {"Exudyn 2D": " (GeomExact2D, generalised-alpha 0.6)",
                             "Exudyn 3D": " (GeomExact 3D, generalised-alpha 0.6)",
-                            "PyElastica": " (CosseratRod, PositionVerlet)"}.get(code, "")
+                            "PyElastica": " (CosseratRod, PositionVerlet)",
+                            "flapjax": " (SE(3) beam, generalised-alpha 0.6)"}.get(code, "")
             if code == "PyElastica":  # dt goes with N (stability limit): one line
                 groups = [sorted(rr, key=lambda r: r["N"])]
             else:  # one line per dt, N increasing
@@ -615,10 +630,10 @@ def plot_p4(res, path):
     return path
 
 
-def peer_versions(python):
+def peer_versions(python, packages=("exudyn", "pyelastica", "numpy", "numba")):
     try:
         p = subprocess.run([python, "-c", "import importlib.metadata as m, sys, json; print(json.dumps({k: m.version(k) "
-                            "for k in ('exudyn', 'pyelastica', 'numpy', 'numba')} | {'python': sys.version.split()[0]}))"],
+                            f"for k in {tuple(packages)!r}}} | {{'python': sys.version.split()[0]}}))"],
                            capture_output=True, text=True, timeout=60, env=peer_env())
         return json.loads(p.stdout.strip().splitlines()[-1])
     except Exception as e:
@@ -627,8 +642,10 @@ def peer_versions(python):
 
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    ap.add_argument("--quick", action="store_true", help="reduced sizes (about 1.5 min)")
+    ap.add_argument("--quick", action="store_true", help="reduced sizes (about 2 min)")
     ap.add_argument("--peer-python", default=DEFAULT_PEER_PYTHON, help="python of the peer virtual env")
+    ap.add_argument("--flapjax-python", default=DEFAULT_FLAPJAX_PYTHON,
+                    help="python of the flapjax virtual env (Python >= 3.12)")
     ap.add_argument("--parts", default="p1,p3,p4", help="comma-separated subset of p1,p3,p4")
     ap.add_argument("--out", default=os.path.join(HERE, "results"), help="output folder")
     ap.add_argument("--replot", action="store_true", help="redraw the PNG (and reprint the tables) from the stored JSON")
@@ -652,14 +669,20 @@ def main(argv=None):
     t0 = time.perf_counter()
     have_peers = os.path.isfile(args.peer_python) and os.access(args.peer_python, os.X_OK)
     if not have_peers:
-        print(f"\n*** peer python {args.peer_python!r} not found: running jfvbeam ONLY (no peer rows). Create it with\n"
+        print(f"\n*** peer python {args.peer_python!r} not found: no Exudyn / PyElastica rows. Create it with\n"
               f"***   python3 -m venv /work/peers_venv && /work/peers_venv/bin/pip install -r "
               f"benchmarks/peers/requirements.txt\n", flush=True)
+    have_flapjax = os.path.isfile(args.flapjax_python) and os.access(args.flapjax_python, os.X_OK)
+    if not have_flapjax:
+        print(f"\n*** flapjax python {args.flapjax_python!r} not found: no flapjax rows. Create it with\n"
+              f"***   /root/.pyenv/versions/3.12.1/bin/python -m venv /work/flapjax_venv && /work/flapjax_venv/bin/pip "
+              f"install -r benchmarks/peers/requirements-flapjax.txt\n", flush=True)
     t_ref, uy_ref, ref_meta, ref_path = load_reference()
     la = bd.load_avg()
     res = {"meta": {
         "command": "python benchmarks/bench_peers.py" + (" --quick" if args.quick else "")
-                   + ("" if args.peer_python == DEFAULT_PEER_PYTHON else f" --peer-python {args.peer_python}"),
+                   + ("" if args.peer_python == DEFAULT_PEER_PYTHON else f" --peer-python {args.peer_python}")
+                   + ("" if args.flapjax_python == DEFAULT_FLAPJAX_PYTHON else f" --flapjax-python {args.flapjax_python}"),
         "date": time.strftime("%Y-%m-%d %H:%M:%S"), "git": bd.git_info(), "python": sys.version.split()[0],
         "jax": jax.__version__, "numpy": np.__version__, "jfvbeam": getattr(jf, "__version__", "?"),
         "platform": platform.platform(), "cpu_count": os.cpu_count(), "cpu_affinity": sorted(os.sched_getaffinity(0)),
@@ -667,10 +690,15 @@ def main(argv=None):
         "env": {k: os.environ.get(k) for k in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "XLA_FLAGS", "JFVBEAM_NO_CACHE")},
         "peer_python": args.peer_python if have_peers else None,
         "peer_versions": peer_versions(args.peer_python) if have_peers else None,
+        "flapjax_python": args.flapjax_python if have_flapjax else None,
+        "flapjax_versions": peer_versions(args.flapjax_python, ("flapjax", "jax", "jaxlib", "numpy", "equinox"))
+                            if have_flapjax else None,
         "config": json.loads(json.dumps(cfg)),
         "timing": "jfvbeam: run = median wall of repeated public calls, compile = first call - run; Exudyn: run = wall "
                   "of SolveStatic/SolveDynamic (median of `repeats` freshly built models), setup = build + Assemble; "
                   "PyElastica: run = steps 2..n scaled to n steps, compile = first step (numba), setup = rod + finalize; "
+                  "flapjax: solve wrapped in jax.jit, compile = first call - run, run = median of later calls, "
+                  "setup = BeamStructure + set_design_variables; "
                   "CPU = process CPU time of the same part"},
         "reference": dict(ref_meta, file=ref_path), "rows": []}
     p4_ref = None
@@ -680,16 +708,17 @@ def main(argv=None):
             cfg["p4_revolutions"], os.path.join(args.out, f"p4_reference{'_quick' if args.quick else ''}.npz"))
     print(f"jfvbeam vs peers ({'quick' if args.quick else 'full'}); P3 reference {ref_path} ({ref_meta['label']}); "
           f"load {la}", flush=True)
-    if have_peers:
+    if have_peers or have_flapjax:
         print("\npeers (subprocesses)", flush=True)
         sub = dict(cfg)
         if "p1" not in parts:
-            sub["exudyn_p1"] = []
+            sub["exudyn_p1"], sub["flapjax_p1"] = [], []
         if "p3" not in parts:
-            sub["exudyn_p3"], sub["elastica_p3"] = [], []
+            sub["exudyn_p3"], sub["elastica_p3"], sub["flapjax_p3"] = [], [], []
         if "p4" not in parts:
             sub["exudyn_p4"] = []
-        res["rows"] += peer_rows(args.peer_python, sub, t_ref, uy_ref, p4_ref)
+        res["rows"] += peer_rows(args.peer_python if have_peers else None, sub, t_ref, uy_ref, p4_ref,
+                                 flapjax_python=args.flapjax_python if have_flapjax else None)
     print("\njfvbeam (in process)", flush=True)
     if "p1" in parts:
         res["rows"] += jf_p1(cfg["jf_p1"])
