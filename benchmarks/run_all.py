@@ -9,7 +9,9 @@ those JSON files. The same summary is written to ``benchmarks/results/run_all.js
 (``run_all_quick.json`` with ``--quick``, whose scripts write their ``*_quick`` files). The
 peers (``bench_peers.py``) need their own virtual environment
 (``benchmarks/peers/requirements.txt``, ``--peer-python``). Where it is missing they are
-skipped, and the summary gives the reason.
+skipped, and the summary gives the reason.  flapjax, a peer of P1 and P3, needs Python >=
+3.12 and a venv of its own (``benchmarks/peers/requirements-flapjax.txt``,
+``--flapjax-python``); ``bench_peers.py`` skips its rows where that is missing.
 
 On the 2-core development machine ``--quick`` took 10 min without the peers (2026-12-25).
 """
@@ -25,7 +27,8 @@ import time
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 RESULTS = os.path.join(HERE, "results")
-DEFAULT_PEER_PYTHON = "/work/peers_venv/bin/python"  # bench_peers.py's default
+DEFAULT_PEER_PYTHON = "/work/peers_venv/bin/python"  # bench_peers.py's defaults
+DEFAULT_FLAPJAX_PYTHON = "/work/flapjax_venv/bin/python"
 
 # name -> script (relative to benchmarks/) and its extra arguments
 SCRIPTS = {
@@ -151,6 +154,7 @@ def main():
     ap.add_argument("--only", default="", help=f"comma-separated subset of {','.join(SCRIPTS)}")
     ap.add_argument("--skip", default="", help="comma-separated scripts to leave out")
     ap.add_argument("--peer-python", default=DEFAULT_PEER_PYTHON, help="python of the peers' virtual env")
+    ap.add_argument("--flapjax-python", default=DEFAULT_FLAPJAX_PYTHON, help="python of flapjax's virtual env")
     ap.add_argument("--summary-only", action="store_true", help="print the headline figures of the stored JSON")
     ap.add_argument("--results", default=RESULTS, help="folder the headline figures are read from")
     a = ap.parse_args()
@@ -169,7 +173,7 @@ def main():
                                  "(benchmarks/peers/requirements.txt)", wall_s=0.0, written=[]))
                 print(f"\n=== {name}: skipped, {runs[-1]['reason']}", flush=True)
                 continue
-            args += ["--peer-python", a.peer_python]
+            args += ["--peer-python", a.peer_python, "--flapjax-python", a.flapjax_python]
         print(f"\n=== {name}: {' '.join(os.path.relpath(x) if x.endswith('.py') else x for x in args[1:])}",
               flush=True)
         t0 = time.time()
