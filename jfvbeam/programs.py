@@ -279,9 +279,7 @@ def deferred_cache_write():
         _deferring.writes = outer
         with _pending_lock:
             _pending.extend(writes)
-            ready = not _held[0]
-        if ready:
-            _flush()
+        _flush()
 
 
 @contextlib.contextmanager
@@ -296,13 +294,14 @@ def writes_after():
     finally:
         with _pending_lock:
             _held[0] -= 1
-            ready = not _held[0]
-        if ready:
-            _flush()
+        _flush()
 
 
 def _flush():
+    """The pending writes to the cache-write thread, unless a :func:`writes_after` holds them."""
     with _pending_lock:
+        if _held[0]:
+            return
         writes = _pending[:]
         del _pending[:]
     for write in writes:
@@ -430,7 +429,7 @@ def jit(model, name, fn, once=False, tiered=False, disk=True):
     ``disk=False``: never on disk (a program with a host callback, which cannot be
     exported)."""
     plain = _config.jit(fn, once=once)
-    programs, tier = {}, {}
+    programs, tier, called = {}, {}, set()
     quick_first = tiered and _config.tiered()
 
     def signature(args):
@@ -477,7 +476,9 @@ def jit(model, name, fn, once=False, tiered=False, disk=True):
         with _config.gc_paused():  # a first call traces
             leaves, treedef, sig = signature(args)
             run = program(leaves, treedef, sig)
-            with deferred_cache_write():
+            first = sig not in called  # compiles: its cache write deferred
+            called.add(sig)
+            with deferred_cache_write() if first else contextlib.nullcontext():
                 return plain(*args) if run is None else run(leaves)
 
     call.lower = plain.lower  # the traced program, as jax.jit's (probes, tests)
